@@ -1,0 +1,3 @@
+"""vaimitate: view-action representation learning for first-person visual navigation."""
+
+__version__ = "0.1.0"
