@@ -1,0 +1,1 @@
+"""Exploration data: the HDF5 schema, shard writer/reader, collection and the training windows."""
