@@ -1,0 +1,97 @@
+"""The world: one pybullet client holding the room, the robot and its camera."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pybullet as p
+
+from vaimitate.config import ACTION_NAMES, EnvConfig, to_dict
+from vaimitate.sim.camera import Camera
+from vaimitate.sim.robot import RADIUS, Robot
+from vaimitate.sim.room import build_room
+
+
+class World:
+    """A TurtleBot in a furnished room, stepped with the paper's four discrete actions.
+
+    Actions (paper order): 0 forward, 1 turn_right, 2 turn_left, 3 noop.
+    """
+
+    def __init__(self, env: EnvConfig):
+        self.env = env
+        self.client = p.connect(p.DIRECT)
+        try:
+            self.room = build_room(self.client, env.room)
+            self.robot = Robot(self.client, self.room.floor_id, env.motion)
+            self.camera = Camera(self.client, env.camera)
+        except Exception:
+            p.disconnect(self.client)
+            raise
+        turn = math.radians(env.turn_step_deg)
+        # (forward metres, turn radians, left positive) of each action
+        self.moves = [(env.forward_step_m, 0.0), (0.0, -turn), (0.0, turn), (0.0, 0.0)]
+
+    def close(self) -> None:
+        if p.isConnected(self.client):
+            p.disconnect(self.client)
+
+    def __enter__(self) -> World:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    @property
+    def pose(self) -> tuple[float, float, float]:
+        return self.robot.pose
+
+    def step(self, action: int) -> bool:
+        """Apply one of the four actions; True if it was blocked (the robot did not move)."""
+        fwd, turn = self.moves[action]
+        if fwd == 0.0 and turn == 0.0:
+            return False
+        return self.robot.move(fwd, turn)
+
+    def render(self) -> np.ndarray:
+        """The first-person RGB frame (H, W, 3) uint8 from the current pose."""
+        return self.camera.render(*self.robot.pose)
+
+    def is_free(self, x: float, y: float, yaw: float = 0.0) -> bool:
+        """Whether the robot fits at (x, y) (the robot is left where it was)."""
+        hx, hy = self.room.half
+        if abs(x) > hx - RADIUS or abs(y) > hy - RADIUS:
+            return False
+        old = self.robot.pose
+        self.robot.set_pose(x, y, yaw)
+        free = not self.robot.in_collision()
+        self.robot.set_pose(*old)
+        return free
+
+    def random_free_pose(self, rng: np.random.Generator, tries: int = 1000
+                         ) -> tuple[float, float, float]:
+        """A uniformly drawn collision-free pose."""
+        hx, hy = self.room.half
+        for _ in range(tries):
+            x = rng.uniform(-hx + RADIUS, hx - RADIUS)
+            y = rng.uniform(-hy + RADIUS, hy - RADIUS)
+            yaw = rng.uniform(-math.pi, math.pi)
+            if self.is_free(x, y, yaw):
+                return float(x), float(y), float(yaw)
+        raise RuntimeError("no free pose found in the room: is it full of furniture?")
+
+    def describe(self) -> dict:
+        """The full environment description stored with every dataset and checkpoint."""
+        return {
+            "config": to_dict(self.env),
+            "layout": self.room.layout,
+            "action_names": list(ACTION_NAMES),
+            "pybullet_api_version": p.getAPIVersion(physicsClientId=self.client),
+        }
+
+
+def env_json(world: World) -> str:
+    """Canonical JSON of the environment: equal strings mean identical worlds."""
+    return json.dumps(world.describe(), sort_keys=True)
