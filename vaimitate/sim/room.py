@@ -194,18 +194,17 @@ class RoomBuilder:
         else:
             raise RoomError(f"object '{obj.get('name')}': unknown kind '{kind}' "
                             "(valid: box, cylinder, sdf, table, urdf)")
-        if "pattern" in obj:
-            self._textured(body, obj)
-        elif rgba is not None and kind == "urdf":
-            for link in range(-1, p.getNumJoints(body, physicsClientId=c)):
-                p.changeVisualShape(body, link, rgbaColor=rgba, physicsClientId=c)
+        if "pattern" in obj or "grey" in obj or kind in ("box", "cylinder"):
+            # a grey is applied as a grain texture, not a flat colour: a close-up of a flat
+            # colour would be a blank frame, useless to learn from and flagged by validation
+            self._textured(body, {"pattern": "solid", **obj})
         room.obstacle_ids.extend(ids)
         lo, hi = p.getAABB(body, physicsClientId=c)
         room.footprints.append({"name": obj.get("name", kind), "xmin": lo[0], "ymin": lo[1],
                                 "xmax": hi[0], "ymax": hi[1]})
 
 
-def build_room(client: int, room: str) -> Room:
-    """Load the named (or given) layout into ``client``."""
+def build_room(client: int, room: str, layout: dict[str, Any] | None = None) -> Room:
+    """Load a layout into ``client``: the one given (stored with a dataset) or the named one."""
     p.setAdditionalSearchPath(pybullet_data.getDataPath(), physicsClientId=client)
-    return RoomBuilder(client, load_layout(room)).build()
+    return RoomBuilder(client, layout if layout is not None else load_layout(room)).build()

@@ -90,6 +90,8 @@ def make_texture(pattern: str, grey: float, period: int, rng: np.random.Generato
     if pattern not in PATTERNS:
         raise ValueError(f"unknown texture pattern '{pattern}' (valid: {', '.join(PATTERNS)})")
     img = PATTERNS[pattern](float(grey), int(period), rng)
+    # texel grain on every pattern: even a close-up of one stripe is never a flat, blank frame
+    img = img + rng.normal(0.0, 0.02, img.shape)
     grey8 = (np.clip(img, 0.0, 1.0) * 255).round().astype(np.uint8)
     return np.repeat(grey8[..., None], 3, axis=2)
 

@@ -4,14 +4,15 @@ from __future__ import annotations
 
 import json
 import math
+from importlib.metadata import version
 
 import numpy as np
 import pybullet as p
 
-from vaimitate.config import ACTION_NAMES, EnvConfig, to_dict
+from vaimitate.config import ACTION_NAMES, EnvConfig, from_dict, to_dict
 from vaimitate.sim.camera import Camera
 from vaimitate.sim.robot import RADIUS, Robot
-from vaimitate.sim.room import build_room
+from vaimitate.sim.room import build_room, load_layout
 
 
 class World:
@@ -20,11 +21,11 @@ class World:
     Actions (paper order): 0 forward, 1 turn_right, 2 turn_left, 3 noop.
     """
 
-    def __init__(self, env: EnvConfig):
+    def __init__(self, env: EnvConfig, layout: dict | None = None):
         self.env = env
         self.client = p.connect(p.DIRECT)
         try:
-            self.room = build_room(self.client, env.room)
+            self.room = build_room(self.client, env.room, layout)
             self.robot = Robot(self.client, self.room.floor_id, env.motion)
             self.camera = Camera(self.client, env.camera)
         except Exception:
@@ -82,16 +83,28 @@ class World:
                 return float(x), float(y), float(yaw)
         raise RuntimeError("no free pose found in the room: is it full of furniture?")
 
-    def describe(self) -> dict:
-        """The full environment description stored with every dataset and checkpoint."""
-        return {
-            "config": to_dict(self.env),
-            "layout": self.room.layout,
-            "action_names": list(ACTION_NAMES),
-            "pybullet_api_version": p.getAPIVersion(physicsClientId=self.client),
-        }
 
 
-def env_json(world: World) -> str:
+def describe_env(env: EnvConfig) -> dict:
+    """The full environment description stored with every dataset and checkpoint.
+
+    Frames are identical only for the same layout, camera, step sizes and pybullet build, so
+    all of them are part of it.
+    """
+    return {
+        "config": to_dict(env),
+        "layout": load_layout(env.room),
+        "action_names": list(ACTION_NAMES),
+        "pybullet_version": version("pybullet"),
+        "pybullet_api_version": p.getAPIVersion(),
+    }
+
+
+def world_from_description(desc: dict) -> World:
+    """Rebuild the exact world a dataset or checkpoint was made in (its stored layout)."""
+    return World(from_dict(EnvConfig, desc["config"]), layout=desc["layout"])
+
+
+def env_json(env: EnvConfig) -> str:
     """Canonical JSON of the environment: equal strings mean identical worlds."""
-    return json.dumps(world.describe(), sort_keys=True)
+    return json.dumps(describe_env(env), sort_keys=True)

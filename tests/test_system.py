@@ -1,0 +1,205 @@
+"""The LightningModule: one batch overfits, same seed ⇒ same losses, the stop threshold, a real
+Trainer run for every variant, and a checkpoint that rebuilds the system alone."""
+
+from __future__ import annotations
+
+import itertools
+import math
+import warnings
+from pathlib import Path
+
+import lightning as L
+import pytest
+import torch
+from torch.utils.data import DataLoader, Dataset
+
+from vaimitate.config import FitConfig, to_dict
+from vaimitate.data.batch import Window
+from vaimitate.system import FORWARD_LOSSES, MODELS, VARSystem
+from vaimitate.threshold import unit_distance, window_pair_distances, youden_threshold
+
+D = 16
+
+
+def random_window(b: int, t: int, seed: int = 0) -> Window:
+    """B windows of T random transitions with random greyscale frames."""
+    g = torch.Generator().manual_seed(seed)
+    obs = torch.randint(0, 256, (b, t + 1, 1, 42, 42), generator=g, dtype=torch.uint8)
+    action = torch.randint(0, 4, (b, t), generator=g)
+    prev = torch.cat([torch.full((b, 1), -1), action[:, :-1]], dim=1)
+    pose = torch.rand(b, t + 1, 3, generator=g)
+    return Window(obs, action, prev, obs[:, -1], pose)
+
+
+class Windows(Dataset):
+    """A few in-memory windows; the default collate stacks them into a batched ``Window``."""
+
+    def __init__(self, n: int, t: int, seed: int = 0) -> None:
+        self.batch = random_window(n, t, seed)
+
+    def __len__(self) -> int:
+        return self.batch.obs.shape[0]
+
+    def __getitem__(self, i: int) -> Window:
+        return Window(*(x[i] for x in self.batch))
+
+
+@pytest.mark.parametrize(
+    ("model", "fusion", "loss"),
+    [
+        ("ours", "concat", "ntuple"),
+        ("ours", "gated", "triplet"),
+        ("zsi", "concat", "regression"),
+        ("inverse", "concat", "regression"),
+    ],
+)
+def test_one_batch_overfits(model: str, fusion: str, loss: str) -> None:
+    torch.set_num_threads(1)  # small tensors: one thread is as fast and leaves the other core
+    cfg = FitConfig(model=model, fusion=fusion, loss=loss, dim=32, lr=1e-3)
+    system = VARSystem(cfg)
+    optimiser = system.configure_optimizers()
+    batch = random_window(4, 6)
+    history = []
+    for _ in range(100):
+        out = system.compute_losses(batch)
+        optimiser.zero_grad()
+        out.loss.backward()
+        optimiser.step()
+        history.append(out.loss.item())
+    assert history[-1] < 0.5 * history[0], history[::10]
+    assert out.terms["inverse"].item() < 0.5  # random frames: it has to memorise the batch
+
+
+def first_losses(cfg: FitConfig, steps: int = 3) -> list[float]:
+    system = VARSystem(cfg)
+    optimiser = system.configure_optimizers()
+    batch = random_window(2, 4)
+    found = []
+    for _ in range(steps):
+        loss = system.compute_losses(batch).loss
+        optimiser.zero_grad()
+        loss.backward()
+        optimiser.step()
+        found.append(loss.item())
+    return found
+
+
+def test_same_seed_gives_the_same_losses() -> None:
+    cfg = FitConfig(model="ours", loss="triplet", dim=D, lr=1e-3, seed=3)
+    torch.manual_seed(0)
+    first = first_losses(cfg)
+    torch.manual_seed(123)  # the global RNG must not matter
+    assert first_losses(cfg) == first
+    assert first_losses(FitConfig(model="ours", loss="triplet", dim=D, lr=1e-3, seed=4)) != first
+
+
+def test_unknown_keys_list_the_valid_ones() -> None:
+    with pytest.raises(ValueError, match="inverse, ours, zsi"):
+        VARSystem(FitConfig(model="icm"))
+    with pytest.raises(ValueError, match="ntuple, regression, triplet"):
+        VARSystem(FitConfig(loss="contrastive"))
+    with pytest.raises(ValueError, match="concat, gated"):
+        VARSystem(FitConfig(fusion="film"))
+
+
+def test_youden_threshold_separates_hand_made_distances() -> None:
+    near = torch.tensor([0.05, 0.10, 0.20, 0.30, 0.55])
+    far = torch.tensor([0.40, 0.50, 0.60, 0.70, 0.80, 0.90])
+    found = youden_threshold(near, far)
+    assert found is not None
+    # cutting after 0.30 keeps 4/5 near and 0/6 far (J = 0.8); after 0.55: 5/5 and 2/6 (0.67)
+    assert found.threshold == pytest.approx(0.35)
+    assert found.near_under == pytest.approx(0.8)
+    assert found.far_under == pytest.approx(0.0)
+    assert youden_threshold(near, torch.zeros(0)) is None
+
+
+def test_youden_threshold_keeps_ties_on_one_side() -> None:
+    found = youden_threshold(torch.tensor([0.1, 0.5]), torch.tensor([0.5, 0.5, 0.9]))
+    assert found is not None
+    # a cut at 0.5 would take one near and two far pairs; below it: J = 0.5 - 0 is best
+    assert found.threshold == pytest.approx(0.3)
+
+
+def test_window_pair_distances_use_near_and_far_gaps() -> None:
+    t1 = 14
+    angle = torch.arange(t1, dtype=torch.float32) * 0.1  # features on a circle, 0.1 rad a step
+    phi = torch.stack([angle.cos(), angle.sin()], dim=-1)[None].repeat(2, 1, 1) * 5.0
+    near, far = window_pair_distances(phi)
+    assert near.shape == (2 * (t1 - 1),)  # gap 1 only
+    assert far.shape == (2 * sum(t1 - k for k in range(11, t1)),)  # gaps 11..13
+    assert torch.allclose(near, torch.full_like(near, 2 * math.sin(0.05)), atol=1e-5)
+    assert far.min() > 2 * math.sin(0.5)
+    assert torch.allclose(unit_distance(phi[0, :1], phi[0, 1:2]), near[:1], atol=1e-5)
+
+
+def trainer(tmp_path: Path, **kwargs: object) -> L.Trainer:
+    return L.Trainer(
+        default_root_dir=tmp_path,
+        accelerator="cpu",
+        devices=1,
+        logger=False,
+        enable_checkpointing=False,
+        enable_progress_bar=False,
+        enable_model_summary=False,
+        gradient_clip_val=40.0,
+        **kwargs,
+    )
+
+
+VARIANTS = list(itertools.product(sorted(MODELS), ["concat", "gated"], sorted(FORWARD_LOSSES)))
+
+
+@pytest.mark.parametrize(("model", "fusion", "loss"), VARIANTS)
+def test_fast_dev_run_for_every_variant(tmp_path: Path, model: str, fusion: str, loss: str) -> None:
+    torch.set_num_threads(1)
+    system = VARSystem(FitConfig(model=model, fusion=fusion, loss=loss, dim=8))
+    loader = DataLoader(Windows(2, 12), batch_size=2)  # 13 frames: gaps up to 12 give far pairs
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", ".*does not have many workers.*")
+        trainer(tmp_path, fast_dev_run=1).fit(system, loader, loader)
+    logged = trainer_metrics = system.trainer.callback_metrics
+    assert math.isfinite(float(logged["train/loss"]))
+    assert {"val/loss", "val/inverse", "val/inverse_acc", "val/threshold"} <= set(trainer_metrics)
+    if model != "inverse":
+        assert {"train/forward", "train/consistency", "val/forward_top1"} <= set(logged)
+    assert torch.isfinite(system.stop_threshold)
+
+
+def test_checkpoint_alone_rebuilds_the_system(tmp_path: Path) -> None:
+    torch.set_num_threads(1)
+    cfg = FitConfig(model="ours", fusion="gated", loss="ntuple", dim=D)
+    env = {"room": "default", "forward_step_m": 0.1}
+    system = VARSystem(cfg, env=env, data_fingerprint="abc123")
+    loader = DataLoader(Windows(4, 12), batch_size=2)
+    run = trainer(tmp_path, max_steps=2, limit_val_batches=2, num_sanity_val_steps=0)
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", ".*does not have many workers.*")
+        run.fit(system, loader, loader)
+    path = tmp_path / "last.ckpt"
+    run.save_checkpoint(path)
+
+    loaded = VARSystem.load_from_checkpoint(path, map_location="cpu")
+    assert loaded.cfg == cfg and loaded.env == env and loaded.data_fingerprint == "abc123"
+    assert torch.isfinite(loaded.stop_threshold)
+    assert loaded.stop_threshold == system.stop_threshold
+    assert to_dict(loaded.cfg) == loaded.hparams["cfg"]
+
+    obs = random_window(3, 1).obs[:, 0]  # (3, 1, 42, 42) uint8
+    phi = loaded.encode(obs)
+    assert phi.shape == (3, D)
+    assert torch.allclose(phi, system.encode(obs), atol=1e-6)
+    assert loaded.at_goal(phi, phi).all()  # a view is at its own goal
+    action, state = loaded.act(phi, phi.flip(0), torch.full((3,), -1), greedy=False)
+    assert action.shape == (3,) and action.dtype == torch.int64 and state is not None
+    action, state = loaded.act(phi, phi.flip(0), action, state, greedy=True)
+    assert ((action >= 0) & (action < 4)).all()
+
+
+def test_inverse_baseline_acts_through_the_inverse_model() -> None:
+    system = VARSystem(FitConfig(model="inverse", dim=D))
+    phi = system.encode(random_window(2, 1).obs[:, 0])
+    logits, state = system.policy_step(phi, phi.flip(0), torch.tensor([-1, 2]))
+    assert logits.shape == (2, 4) and state is None
+    with pytest.raises(RuntimeError, match="not calibrated"):
+        system.at_goal(phi, phi)

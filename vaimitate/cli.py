@@ -1,0 +1,179 @@
+"""The `vaimitate` command line: thin wrappers that parse, load a config and call one function."""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Annotated, Any
+
+import typer
+
+from vaimitate import config as C
+
+app = typer.Typer(help="View-action representation learning for first-person visual navigation.",
+                  no_args_is_help=True, add_completion=False, pretty_exceptions_enable=False)
+data_app = typer.Typer(help="Inspect, validate and draw an exploration dataset.",
+                       no_args_is_help=True)
+app.add_typer(data_app, name="data")
+
+CONFIGS = Path(__file__).resolve().parents[1] / "configs"
+Overrides = Annotated[list[str] | None, typer.Option(
+    "--set", help="Override a config key: key=value (env keys as env.KEY); repeatable.")]
+
+
+@contextmanager
+def clean_errors() -> Iterator[None]:
+    """Turn the errors a user can cause into one line on stderr and exit code 2."""
+    from vaimitate.data.collect import CollectError
+    from vaimitate.data.shards import ShardError
+    from vaimitate.data.validate import DatasetError
+    from vaimitate.sim.room import RoomError
+
+    try:
+        yield
+    except (C.ConfigError, CollectError, ShardError, DatasetError, RoomError,
+            FileNotFoundError, ValueError) as e:
+        typer.secho(f"error: {e}", err=True, fg="red")
+        raise typer.Exit(2) from None
+    except KeyboardInterrupt:
+        typer.secho("interrupted: complete shards are kept; rerun the same command to resume",
+                    err=True, fg="yellow")
+        raise typer.Exit(130) from None
+
+
+def _split_env(overrides: list[str]) -> tuple[list[str], list[str]]:
+    env = [o[len("env."):] for o in overrides if o.startswith("env.")]
+    return env, [o for o in overrides if not o.startswith("env.")]
+
+
+def _config_path(path: Path | None, kind: str) -> Path | None:
+    """A config given by path, or by name under configs/<kind>/."""
+    if path is None or path.exists():
+        return path
+    named = CONFIGS / kind / f"{path}.yaml"
+    if named.exists():
+        return named
+    raise C.ConfigError(f"config '{path}' not found (nor {named})")
+
+
+def _progress(description: str) -> tuple[Any, Any]:
+    from rich.progress import (
+        BarColumn,
+        MofNCompleteColumn,
+        Progress,
+        TextColumn,
+        TimeElapsedColumn,
+        TimeRemainingColumn,
+    )
+
+    bar = Progress(TextColumn(description), BarColumn(), MofNCompleteColumn(),
+                   TextColumn("{task.fields[rate]}"),
+                   TimeElapsedColumn(), TextColumn("ETA"), TimeRemainingColumn())
+    task = bar.add_task(description, total=None, rate="")
+
+    def update(total: int, advance: int) -> None:
+        if total:
+            bar.update(task, total=total)
+        if advance:
+            bar.update(task, advance=advance)
+            speed = bar.tasks[0].speed
+            bar.update(task, rate=f"{speed:,.0f} steps/s" if speed else "")
+
+    return bar, update
+
+
+@app.command()
+def collect(
+    steps: Annotated[int, typer.Option(help="Target total of stored transitions.")] = 70_000,
+    out: Annotated[Path, typer.Option(help="Dataset folder.")] = Path("data/exploration"),
+    workers: Annotated[int, typer.Option(help="Worker processes (default: CPU cores).")] = 0,
+    seed: Annotated[int, typer.Option(help="Base seed of the dataset.")] = 0,
+    config: Annotated[Path | None, typer.Option(help="YAML (or name in configs/collect/).")] = None,
+    env_config: Annotated[Path | None, typer.Option(
+        "--env", help="Environment YAML (or name in configs/env/).")] = None,
+    overrides: Overrides = None,
+    shards: Annotated[str | None, typer.Option(
+        help="Only shards START:END (split a dataset across machines).")] = None,
+    overwrite: Annotated[bool, typer.Option(
+        help="Replace shards of a different dataset in --out.")] = False,
+) -> None:
+    """Explore the room with random actions (ZSI protocol) and write HDF5 shards."""
+    with clean_errors():
+        from rich.console import Console
+
+        from vaimitate.data.collect import collect as run
+
+        env_over, over = _split_env(overrides or [])
+        env = C.load(C.EnvConfig, _config_path(env_config, "env"), env_over)
+        base = C.read_yaml(_config_path(config, "collect")) if config else {}
+        cfg = C.from_dict(C.CollectConfig, C.merge(
+            C.merge(base, {"steps": steps, "seed": seed}), C.parse_overrides(over)))
+        shard_range = _parse_range(shards) if shards else None
+        console = Console(stderr=True)
+        bar, update = _progress("collect")
+        with bar:
+            manifest = run(out, env, cfg, workers or os.cpu_count() or 1, shard_range, overwrite,
+                           progress=update, warn=lambda m: console.print(f"[yellow]{m}"))
+        missing = manifest["missing_shards"]
+        typer.echo(f"{out}: {manifest['transitions']} transitions in {len(manifest['shards'])} "
+                   f"shards, {manifest['bytes'] / 1e6:.1f} MB, "
+                   f"{manifest['collect_seconds']:.1f} s this run"
+                   + (f"; {len(missing)} shards still missing" if missing else ""))
+
+
+def _parse_range(text: str) -> tuple[int, int]:
+    try:
+        lo, hi = (int(v) for v in text.split(":"))
+    except ValueError:
+        raise C.ConfigError(f"--shards must be START:END, got '{text}'") from None
+    if lo < 0 or hi <= lo:
+        raise C.ConfigError(f"--shards {text}: need 0 <= START < END")
+    return lo, hi
+
+
+@data_app.command("info")
+def data_info(folder: Annotated[Path, typer.Argument(help="Dataset folder.")]
+              = Path("data/exploration")) -> None:
+    """Summary tables of a dataset: size, actions, segments, environment."""
+    with clean_errors():
+        from vaimitate.data.info import print_info
+
+        print_info(folder)
+
+
+@data_app.command("validate")
+def data_validate(folder: Annotated[Path, typer.Argument(help="Dataset folder.")]
+                  = Path("data/exploration")) -> None:
+    """Check every shard (completeness, checksum, schema, shapes, values); exit 1 if any fails."""
+    with clean_errors():
+        from vaimitate.data.validate import validate
+
+        problems, n = validate(folder)
+        for p in problems:
+            typer.secho(p, err=True, fg="red")
+        if problems:
+            raise typer.Exit(1)
+        typer.echo(f"{folder}: {n} shards valid")
+
+
+@data_app.command("render")
+def data_render(
+    folder: Annotated[Path, typer.Argument(help="Dataset folder.")] = Path("data/exploration"),
+    out: Annotated[Path | None, typer.Option(help="Output folder (default FOLDER/figures).")]
+    = None,
+    shard: Annotated[int, typer.Option(help="Shard of the segment to show.")] = 0,
+    segment: Annotated[int, typer.Option(help="Segment to show.")] = 0,
+) -> None:
+    """Draw the top-down map with trajectories, and a segment's contact sheet and video."""
+    with clean_errors():
+        from vaimitate.data import render
+
+        out = out or folder / "figures"
+        frames = render.segment_frames(folder, shard, segment)
+        paths = [render.draw_map(folder, out / "map.png"),
+                 render.contact_sheet(frames, out / f"segment-{shard}-{segment}.png"),
+                 render.video(frames, out / f"segment-{shard}-{segment}.gif")]
+        for p in paths:
+            typer.echo(str(p))

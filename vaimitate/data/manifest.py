@@ -1,0 +1,108 @@
+"""`manifest.json`: the list of complete shards with checksums and dataset statistics.
+
+It is always rebuilt from the shards found in the folder, so machines that collected different
+shard ranges into one shared folder end up with one manifest that lists them all.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from vaimitate.data import schema
+from vaimitate.data.shards import ShardError, ShardInfo, list_shards, read_info, sha256
+
+
+def read_manifest(folder: Path) -> dict[str, Any] | None:
+    path = Path(folder) / schema.MANIFEST
+    try:
+        return json.loads(path.read_text())
+    except (FileNotFoundError, json.JSONDecodeError):
+        return None
+
+
+def complete_shards(folder: Path) -> tuple[list[ShardInfo], list[str]]:
+    """(usable shards by index, one-line reasons for the unusable ones)."""
+    good, bad = [], []
+    for path in list_shards(folder):
+        try:
+            good.append(read_info(path))
+        except ShardError as e:
+            bad.append(str(e))
+    return sorted(good, key=lambda s: s.index), bad
+
+
+def write_manifest(folder: Path, steps: int | None = None, shard_size: int | None = None,
+                   known: dict[int, str] | None = None) -> dict[str, Any]:
+    """Rebuild the manifest from the complete shards in ``folder`` and write it atomically.
+
+    Checksums are taken from ``known`` (just written), then from the old manifest where the
+    file's size and mtime are unchanged, and computed otherwise.
+    """
+    folder = Path(folder)
+    old = read_manifest(folder) or {}
+    cached = {s["name"]: s for s in old.get("shards", [])}
+    shards, _ = complete_shards(folder)
+    idents = {s.identity for s in shards}
+    if len(idents) > 1:
+        raise ShardError(f"{folder} mixes shards of {len(idents)} different datasets")
+    steps = steps if steps is not None else old.get("target_steps")
+    shard_size = shard_size if shard_size is not None else old.get("shard_size")
+    entries, hist, seg_len, pmin, pmax = [], np.zeros(4, np.int64), [], [], []
+    for s in shards:
+        st = os.stat(s.path)
+        prev = cached.get(s.path.name, {})
+        if known and s.index in known:
+            digest = known[s.index]
+        elif prev.get("bytes") == st.st_size and prev.get("mtime_ns") == st.st_mtime_ns:
+            digest = prev["sha256"]
+        else:
+            digest = sha256(s.path)
+        entries.append({"name": s.path.name, "index": s.index, "transitions": s.transitions,
+                        "frames": s.stats["frames"], "segments": s.stats["segments"],
+                        "collisions": s.stats["collisions"], "bytes": st.st_size,
+                        "mtime_ns": st.st_mtime_ns, "sha256": digest})
+        hist += np.asarray(s.stats["action_hist"])
+        seg_len += s.stats["segment_transitions"]
+        pmin.append(s.stats["pose_min"])
+        pmax.append(s.stats["pose_max"])
+    expected = math.ceil(steps / shard_size) if steps and shard_size else len(entries)
+    have = {e["index"] for e in entries}
+    lengths = np.asarray(seg_len or [0])
+    manifest = {
+        "format": schema.FORMAT,
+        "format_version": schema.FORMAT_VERSION,
+        "identity": shards[0].identity if shards else None,
+        "seed": shards[0].seed if shards else None,
+        "target_steps": steps,
+        "shard_size": shard_size,
+        "transitions": int(sum(e["transitions"] for e in entries)),
+        "frames": int(sum(e["frames"] for e in entries)),
+        "bytes": int(sum(e["bytes"] for e in entries)),
+        "missing_shards": sorted(set(range(expected)) - have),
+        "action_hist": dict(zip(_names(shards), hist.tolist(), strict=True)),
+        "segments": {"count": int(len(seg_len)), "mean": round(float(lengths.mean()), 2),
+                     "median": float(np.median(lengths)), "min": int(lengths.min()),
+                     "max": int(lengths.max())},
+        "collisions": int(sum(e["collisions"] for e in entries)),
+        "pose_min": np.min(pmin, 0).tolist() if pmin else None,
+        "pose_max": np.max(pmax, 0).tolist() if pmax else None,
+        "env": shards[0].env if shards else None,
+        "collect": shards[0].collect if shards else None,
+        "shards": entries,
+    }
+    tmp = folder / f"{schema.MANIFEST}.tmp-{os.getpid()}"
+    tmp.write_text(json.dumps(manifest, indent=1))
+    os.replace(tmp, folder / schema.MANIFEST)
+    return manifest
+
+
+def _names(shards: list[ShardInfo]) -> list[str]:
+    if shards:
+        return list(shards[0].env["action_names"])
+    return ["forward", "turn_right", "turn_left", "noop"]

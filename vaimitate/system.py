@@ -1,0 +1,303 @@
+"""The LightningModule: one shared step for train and val, the loss as named weighted terms.
+
+Per batch of B windows of T transitions (eq. 11, plus the policy's action cross-entropy):
+
+    loss = β L_F + (1 − β) L_I + η L_C + action_weight · L_action
+
+where L_F is the forward loss named by ``cfg.loss`` (``FORWARD_LOSSES``). The Inverse baseline
+learns no forward model and no policy: its loss is L_I alone. Validation also fits the stop
+threshold (``vaimitate.threshold``) and keeps it in the ``stop_threshold`` buffer, so every
+checkpoint carries it.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any, NamedTuple
+
+import lightning as L
+import torch
+from lightning.pytorch.utilities import rank_zero_warn
+from torch import Tensor, nn
+from torchmetrics import MeanMetric
+from torchmetrics.classification import MulticlassAccuracy
+
+from vaimitate import losses
+from vaimitate.config import FitConfig, from_dict, to_dict
+from vaimitate.data.batch import Window
+from vaimitate.models import (
+    FUSIONS,
+    N_ACTIONS,
+    ConventionalEncoder,
+    ConventionalForward,
+    InverseModel,
+    LSTMState,
+    Policy,
+    ViewActionNet,
+    frames_to_float,
+)
+from vaimitate.objective import FORWARD_LOSSES, Terms, weighted_sum
+from vaimitate.threshold import unit_distance, window_pair_distances, youden_threshold
+
+
+class Variant(NamedTuple):
+    build: Callable[[FitConfig], nn.Module]
+    """the state model: its trunk, φ and (if any) forward predictions"""
+    has_policy: bool
+    """learns a forward model and the policy (forward, consistency and action terms)"""
+
+
+MODELS: dict[str, Variant] = {
+    "ours": Variant(lambda cfg: ViewActionNet(cfg.fusion, cfg.dim), True),
+    "zsi": Variant(lambda cfg: ConventionalForward(cfg.dim), True),
+    "inverse": Variant(lambda cfg: ConventionalEncoder(cfg.dim), False),
+}
+
+PROG_BAR = {"loss", "forward", "inverse", "action", "inverse_acc", "policy_acc"}
+
+
+def _check_key(what: str, key: str, valid: dict[str, Any]) -> None:
+    if key not in valid:
+        raise ValueError(f"unknown {what} '{key}' (valid: {', '.join(sorted(valid))})")
+
+
+class StepOutput(NamedTuple):
+    """What one batch gives; N = B*T transitions."""
+
+    loss: Tensor
+    terms: dict[str, Tensor]
+    """unweighted named terms: forward, forward_regression, ..., inverse, consistency, action"""
+    phi: Tensor
+    """(B, T+1, D) φ of every frame"""
+    action: Tensor
+    """(N,) the recorded actions"""
+    inverse_logits: Tensor
+    """(N, 4)"""
+    policy_logits: Tensor | None
+    """(N, 4), None for the Inverse baseline"""
+    forward_dist: Tensor | None
+    """(N, 4) ‖f(s_t, e_i) − φ(s_{t+1})‖² for each action i, None for the Inverse baseline"""
+
+
+def _metrics(has_policy: bool) -> nn.ModuleDict:
+    found = {
+        "inverse_acc": MulticlassAccuracy(N_ACTIONS, average="micro"),
+        "feature_norm": MeanMetric(),
+    }
+    if has_policy:
+        found["policy_acc"] = MulticlassAccuracy(N_ACTIONS, average="micro")
+        # How often f(s_t, a_t) is the nearest of the four predictions to φ(s_{t+1}).
+        found["forward_top1"] = MulticlassAccuracy(N_ACTIONS, average="micro")
+    return nn.ModuleDict(found)
+
+
+class VARSystem(L.LightningModule):
+    """View-action representation learning: state model + inverse model + policy.
+
+    cfg: the fit config (or its ``to_dict`` form, as a checkpoint stores it); env: the simulator
+    settings the data came from; data_fingerprint: an id of the dataset. All three are saved as
+    hyperparameters, so ``VARSystem.load_from_checkpoint(path)`` alone rebuilds the system.
+    """
+
+    def __init__(
+        self,
+        cfg: FitConfig | dict[str, Any],
+        env: dict[str, Any] | None = None,
+        data_fingerprint: str | None = None,
+    ) -> None:
+        super().__init__()
+        cfg = cfg if isinstance(cfg, FitConfig) else from_dict(FitConfig, cfg)
+        _check_key("model", cfg.model, MODELS)
+        _check_key("fusion", cfg.fusion, FUSIONS)
+        _check_key("loss", cfg.loss, FORWARD_LOSSES)
+        self.save_hyperparameters(
+            {"cfg": to_dict(cfg), "env": env, "data_fingerprint": data_fingerprint}
+        )
+        self.cfg, self.env, self.data_fingerprint = cfg, env, data_fingerprint
+        variant = MODELS[cfg.model]
+        # Weights depend on cfg.seed only, whatever the global RNG did before.
+        with torch.random.fork_rng(devices=[]):
+            torch.manual_seed(cfg.seed)
+            self.state_model = variant.build(cfg)
+            self.inverse = InverseModel(cfg.dim)
+            self.policy = Policy(cfg.dim) if variant.has_policy else None
+        self.generator = torch.Generator().manual_seed(cfg.seed)
+        # Stop when unit_distance(φ, φ_goal) < stop_threshold; NaN until validation fits it.
+        self.register_buffer("stop_threshold", torch.tensor(float("nan")))
+        self.train_metrics = _metrics(variant.has_policy)
+        self.val_metrics = _metrics(variant.has_policy)
+        self._near: list[Tensor] = []
+        self._far: list[Tensor] = []
+
+    # ---- the objective ------------------------------------------------------------------------
+
+    def _trunk(self, frames: Tensor) -> Tensor:
+        """frames: (N, 1, 42, 42) uint8 -> the state model's trunk (pixels become floats here)."""
+        return self.state_model.trunk(frames_to_float(frames))
+
+    def compute_losses(self, batch: Window) -> StepOutput:
+        """The loss terms of one batch, without logging (the tests call it directly)."""
+        cfg = self.cfg
+        b, t1 = batch.obs.shape[:2]
+        t = t1 - 1
+        frames = torch.cat([batch.obs.flatten(0, 1), batch.goal])  # (B*(T+1) + B, 1, 42, 42)
+        trunk = self._trunk(frames)  # (B*(T+2), 32, 11, 11) ours | (B*(T+2), D) conventional
+        # One batched head gives all four predictions per frame and φ (ours: the no-op one).
+        phi_all, preds_all = self.state_model.features(trunk)  # (B*(T+2), D), (B*(T+2), 4, D)
+        phi = phi_all[: b * t1].unflatten(0, (b, t1))  # (B, T+1, D)
+        phi_goal = phi_all[b * t1 :]  # (B, D)
+        target = phi[:, 1:].flatten(0, 1)  # (B*T, D) φ(s_{t+1})
+        if cfg.detach_target:
+            target = target.detach()
+        action = batch.action.flatten()  # (B*T,)
+        inverse_logits = self.inverse(phi[:, :-1], phi[:, 1:]).flatten(0, 1)  # (B*T, 4)
+        inverse = losses.inverse_ce(inverse_logits, action)
+        if preds_all is None or self.policy is None:  # the Inverse baseline
+            terms = {"inverse": inverse}
+            return StepOutput(inverse, terms, phi, action, inverse_logits, None, None)
+
+        preds = preds_all[: b * t1].unflatten(0, (b, t1))[:, :-1].flatten(0, 1)  # (B*T, 4, D)
+        rows = torch.arange(b * t, device=action.device)
+        pred = preds[rows, action]  # (B*T, D) φ̄(s_{t+1}) = f(s_t, a_t)
+        others = (action[:, None] + torch.arange(1, N_ACTIONS, device=action.device)) % N_ACTIONS
+        negatives = preds[rows[:, None], others]  # (B*T, 3, D) f(s_t, a) for the other actions
+        parts = FORWARD_LOSSES[cfg.loss](pred, target, negatives, cfg, self.generator)
+
+        policy_logits = self.policy(phi[:, :-1], phi_goal, batch.prev_action)[0].flatten(0, 1)
+        trunk_t = trunk[: b * t1].unflatten(0, (b, t1))[:, :-1].flatten(0, 1)  # (B*T, ...)
+        soft = self.state_model.head(trunk_t, policy_logits.softmax(-1))  # (B*T, D)
+
+        terms: Terms = {
+            "forward": (weighted_sum(parts), cfg.beta),
+            "inverse": (inverse, 1.0 - cfg.beta),
+            "consistency": (losses.consistency(soft, target), cfg.eta),
+            "action": (losses.action_ce(policy_logits, action), cfg.action_weight),
+        }
+        loss = weighted_sum(terms)
+        named = {name: v for name, (v, _) in terms.items()}
+        named.update({f"forward_{name}": v for name, (v, _) in parts.items()})
+        dist = losses.squared_distance(preds, target[:, None]).detach()  # (B*T, 4)
+        return StepOutput(loss, named, phi, action, inverse_logits, policy_logits, dist)
+
+    def _step(self, batch: Window, stage: str) -> Tensor:
+        """Shared by train and val: losses, then every term and metric logged as ``stage/name``."""
+        out = self.compute_losses(batch)
+        train = stage == "train"
+        kw: dict[str, Any] = {"on_step": train, "on_epoch": True, "batch_size": batch.obs.shape[0]}
+        self.log(f"{stage}/loss", out.loss, prog_bar=True, sync_dist=not train, **kw)
+        for name, value in out.terms.items():
+            self.log(f"{stage}/{name}", value, prog_bar=name in PROG_BAR, sync_dist=not train, **kw)
+        metrics = self.train_metrics if train else self.val_metrics
+        metrics["inverse_acc"](out.inverse_logits.detach(), out.action)
+        metrics["feature_norm"](out.phi.detach().float().norm(dim=-1).flatten())
+        if out.policy_logits is not None and out.forward_dist is not None:
+            metrics["policy_acc"](out.policy_logits.detach(), out.action)
+            metrics["forward_top1"](-out.forward_dist, out.action)
+        for name, metric in metrics.items():
+            self.log(f"{stage}/{name}", metric, prog_bar=name in PROG_BAR, **kw)
+        if not train:
+            near, far = window_pair_distances(out.phi.detach())
+            self._near.append(near)
+            self._far.append(far)
+        return out.loss
+
+    def training_step(self, batch: Window, batch_idx: int) -> Tensor:
+        return self._step(batch, "train")
+
+    def validation_step(self, batch: Window, batch_idx: int) -> None:
+        self._step(batch, "val")
+
+    def configure_optimizers(self) -> torch.optim.Optimizer:
+        # Gradient clipping (cfg.grad_clip) is the Trainer's job (gradient_clip_val).
+        return torch.optim.Adam(self.parameters(), lr=self.cfg.lr)
+
+    # ---- the stop threshold -------------------------------------------------------------------
+
+    def on_validation_epoch_start(self) -> None:
+        self._near, self._far = [], []
+
+    def _gather_cat(self, parts: list[Tensor]) -> Tensor:
+        """This rank's 1-D tensors and every other rank's, concatenated (lengths may differ)."""
+        local = torch.cat(parts) if parts else torch.zeros(0, device=self.device)
+        if self.trainer.world_size <= 1:
+            return local
+        counts = self.all_gather(torch.tensor([local.numel()], device=local.device)).flatten()
+        longest = int(counts.max())
+        if longest == 0:
+            return local
+        padded = torch.zeros(longest, device=local.device, dtype=local.dtype)
+        padded[: local.numel()] = local
+        everyone = self.all_gather(padded)  # (world, longest)
+        return torch.cat([everyone[r, : int(n)] for r, n in enumerate(counts)])
+
+    def on_validation_epoch_end(self) -> None:
+        near, far = self._gather_cat(self._near), self._gather_cat(self._far)
+        self._near, self._far = [], []
+        found = youden_threshold(near.cpu(), far.cpu())
+        if found is None:
+            rank_zero_warn("no stop threshold: validation windows need more than 11 frames")
+            return
+        if not self.trainer.sanity_checking:
+            self.stop_threshold.fill_(found.threshold)
+        # Every rank holds the same values; sync_dist only quiets Lightning's DDP warning.
+        for name, value in found._asdict().items():
+            self.log(f"val/{name}", value, sync_dist=True)
+
+    def on_save_checkpoint(self, checkpoint: dict[str, Any]) -> None:
+        checkpoint["triplet_generator"] = self.generator.get_state()
+
+    def on_load_checkpoint(self, checkpoint: dict[str, Any]) -> None:
+        if "triplet_generator" in checkpoint:
+            self.generator.set_state(checkpoint["triplet_generator"])
+
+    def setup(self, stage: str) -> None:
+        # Different triplet draws on each DDP rank; rank 0 keeps the single-process stream.
+        if self.global_rank > 0:
+            self.generator.manual_seed(self.cfg.seed + self.global_rank)
+
+    # ---- for evaluation -----------------------------------------------------------------------
+
+    @torch.no_grad()
+    def encode(self, obs: Tensor) -> Tensor:
+        """obs: (B, 1, 42, 42) uint8 -> φ (B, D)."""
+        return self.state_model.phi(self._trunk(obs.to(self.device)))
+
+    def goal_distance(self, phi: Tensor, phi_goal: Tensor) -> Tensor:
+        """phi, phi_goal: (B, D) -> (B,) the unit-feature distance the threshold applies to."""
+        return unit_distance(phi, phi_goal)
+
+    def at_goal(self, phi: Tensor, phi_goal: Tensor) -> Tensor:
+        """phi, phi_goal: (B, D) -> (B,) bool: stop here. Needs a calibrated threshold."""
+        if not torch.isfinite(self.stop_threshold):
+            raise RuntimeError("stop_threshold is not calibrated: run a validation epoch first")
+        return self.goal_distance(phi, phi_goal) < self.stop_threshold
+
+    @torch.no_grad()
+    def policy_step(
+        self, phi: Tensor, phi_goal: Tensor, prev_action: Tensor, state: LSTMState | None = None
+    ) -> tuple[Tensor, LSTMState | None]:
+        """phi, phi_goal: (B, D), prev_action: (B,) int64 (-1 = none) -> (logits (B, 4), state).
+
+        The Inverse baseline has no policy: its logits are g(φ, φ_goal), the action that the
+        inverse model thinks leads toward the goal, and the state stays None.
+        """
+        if self.policy is None:
+            return self.inverse(phi, phi_goal), state
+        return self.policy.step(phi, phi_goal, prev_action, state)
+
+    @torch.no_grad()
+    def act(
+        self,
+        phi: Tensor,
+        phi_goal: Tensor,
+        prev_action: Tensor,
+        state: LSTMState | None = None,
+        greedy: bool = False,
+        generator: torch.Generator | None = None,
+    ) -> tuple[Tensor, LSTMState | None]:
+        """One action per trial: (B,) int64, argmax if ``greedy`` else sampled; and the state."""
+        logits, state = self.policy_step(phi, phi_goal, prev_action, state)
+        if greedy:
+            return logits.argmax(-1), state
+        probs = logits.float().softmax(-1)
+        return torch.multinomial(probs, 1, generator=generator)[:, 0], state

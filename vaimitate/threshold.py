@@ -1,0 +1,81 @@
+"""The stop threshold (DESIGN §6): when is φ(current) close enough to φ(goal) to stop?
+
+The agent stops when ``unit_distance(φ(current), φ(goal)) < threshold``. The threshold is fitted
+on validation windows: frame pairs one step apart are "near" (the agent should stop), pairs more
+than ``FAR_MIN_GAP`` steps apart are "far" (it should not), and the threshold maximises Youden's
+J = TPR(near) − FPR(far), the shares of near and far pairs under it.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import torch
+import torch.nn.functional as F
+from torch import Tensor
+
+NEAR_MAX_GAP = 1
+"""near pairs: frames 1..NEAR_MAX_GAP steps apart (gap 0, a frame with itself, tells nothing)"""
+FAR_MIN_GAP = 10
+"""far pairs: frames more than FAR_MIN_GAP steps apart"""
+
+
+class Calibration(NamedTuple):
+    threshold: float
+    """stop when the unit distance is below this"""
+    near_under: float
+    """share of near pairs under the threshold (TPR)"""
+    far_under: float
+    """share of far pairs under the threshold (FPR)"""
+
+
+def unit_distance(a: Tensor, b: Tensor) -> Tensor:
+    """a, b: (..., D) -> (...): ‖a/‖a‖ − b/‖b‖‖ (in [0, 2]), in float32."""
+    a = F.normalize(a.float(), dim=-1)
+    b = F.normalize(b.float(), dim=-1)
+    return (a - b).norm(dim=-1)
+
+
+def window_pair_distances(
+    phi: Tensor, near_max_gap: int = NEAR_MAX_GAP, far_min_gap: int = FAR_MIN_GAP
+) -> tuple[Tensor, Tensor]:
+    """phi: (B, T+1, D) features of each window's frames -> (near (n,), far (m,)) distances.
+
+    Pairs never cross windows. A window needs more than ``far_min_gap + 1`` frames for far pairs.
+    """
+    unit = F.normalize(phi.float(), dim=-1)  # (B, T+1, D)
+    cos = unit @ unit.transpose(1, 2)  # (B, T+1, T+1)
+    dist = (2.0 - 2.0 * cos).clamp(min=0).sqrt()  # ‖u − v‖² = 2 − 2 uᵀv for unit vectors
+    steps = torch.arange(phi.shape[1], device=phi.device)
+    gap = steps[None, :] - steps[:, None]  # (T+1, T+1), j − i; upper triangle counts each pair once
+    near = (gap >= 1) & (gap <= near_max_gap)
+    far = gap > far_min_gap
+    return dist[:, near].flatten(), dist[:, far].flatten()
+
+
+def youden_threshold(near: Tensor, far: Tensor) -> Calibration | None:
+    """near: (n,), far: (m,) distances -> the threshold maximising TPR − FPR, or None if empty.
+
+    Candidates are the observed distances; the returned threshold is midway between the best
+    candidate and the next larger distance, so "< threshold" counts exactly the pairs at or under
+    the candidate.
+    """
+    if near.numel() == 0 or far.numel() == 0:
+        return None
+    values = torch.cat([near, far]).double()
+    is_near = torch.cat([torch.ones_like(near), torch.zeros_like(far)]).double()
+    order = torch.argsort(values, stable=True)
+    values, is_near = values[order], is_near[order]
+    tpr = is_near.cumsum(0) / near.numel()  # share of near pairs <= values[i]
+    fpr = (1 - is_near).cumsum(0) / far.numel()
+    # Only the last of a run of equal distances is a real cut: all of them fall on one side.
+    last_of_run = torch.ones_like(values, dtype=torch.bool)
+    last_of_run[:-1] = values[1:] != values[:-1]
+    j = torch.where(last_of_run, tpr - fpr, torch.full_like(tpr, -torch.inf))
+    best = int(torch.argmax(j))
+    upper = values[best + 1] if best + 1 < values.numel() else values[best] + 1e-6
+    return Calibration(
+        threshold=float((values[best] + upper) / 2),
+        near_under=float(tpr[best]),
+        far_under=float(fpr[best]),
+    )
