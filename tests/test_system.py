@@ -6,6 +6,7 @@ from __future__ import annotations
 import itertools
 import math
 import warnings
+from collections.abc import Iterator
 from pathlib import Path
 
 import lightning as L
@@ -134,17 +135,17 @@ def test_window_pair_distances_use_near_and_far_gaps() -> None:
 
 
 def trainer(tmp_path: Path, **kwargs: object) -> L.Trainer:
-    return L.Trainer(
-        default_root_dir=tmp_path,
-        accelerator="cpu",
-        devices=1,
-        logger=False,
-        enable_checkpointing=False,
-        enable_progress_bar=False,
-        enable_model_summary=False,
-        gradient_clip_val=40.0,
-        **kwargs,
-    )
+    settings: dict[str, object] = {
+        "default_root_dir": tmp_path,
+        "accelerator": "cpu",
+        "devices": 1,
+        "logger": False,
+        "enable_checkpointing": False,
+        "enable_progress_bar": False,
+        "enable_model_summary": False,
+        "gradient_clip_val": 40.0,
+    }
+    return L.Trainer(**(settings | kwargs))
 
 
 VARIANTS = list(itertools.product(sorted(MODELS), ["concat", "gated"], sorted(FORWARD_LOSSES)))
@@ -158,9 +159,9 @@ def test_fast_dev_run_for_every_variant(tmp_path: Path, model: str, fusion: str,
     with warnings.catch_warnings():
         warnings.filterwarnings("ignore", ".*does not have many workers.*")
         trainer(tmp_path, fast_dev_run=1).fit(system, loader, loader)
-    logged = trainer_metrics = system.trainer.callback_metrics
+    logged = system.trainer.callback_metrics
     assert math.isfinite(float(logged["train/loss"]))
-    assert {"val/loss", "val/inverse", "val/inverse_acc", "val/threshold"} <= set(trainer_metrics)
+    assert {"val/loss", "val/inverse", "val/inverse_acc", "val/threshold"} <= set(logged)
     if model != "inverse":
         assert {"train/forward", "train/consistency", "val/forward_top1"} <= set(logged)
     assert torch.isfinite(system.stop_threshold)
@@ -203,3 +204,54 @@ def test_inverse_baseline_acts_through_the_inverse_model() -> None:
     assert logits.shape == (2, 4) and state is None
     with pytest.raises(RuntimeError, match="not calibrated"):
         system.at_goal(phi, phi)
+
+
+class RankWindows(Dataset):
+    """Validation windows split unevenly by DDP rank (3 on rank 0, 1 on rank 1), no sampler."""
+
+    def __init__(self, t: int) -> None:
+        self.batch = random_window(4, t, seed=7)
+
+    def _mine(self) -> list[int]:
+        rank = torch.distributed.get_rank() if torch.distributed.is_initialized() else 0
+        return [0, 1, 2] if rank == 0 else [3]
+
+    def __len__(self) -> int:
+        return len(self._mine())
+
+    def __getitem__(self, i: int) -> Window:
+        return Window(*(x[self._mine()[i]] for x in self.batch))
+
+
+@pytest.fixture
+def file_system_sharing() -> Iterator[None]:
+    """Some sandboxes refuse the default fd sharing that ddp_spawn uses to send the model."""
+    before = torch.multiprocessing.get_sharing_strategy()
+    torch.multiprocessing.set_sharing_strategy("file_system")
+    yield
+    torch.multiprocessing.set_sharing_strategy(before)
+
+
+@pytest.mark.slow
+@pytest.mark.usefixtures("file_system_sharing")
+def test_threshold_gathers_every_rank_under_ddp(tmp_path: Path) -> None:
+    cfg = FitConfig(model="ours", loss="ntuple", dim=8)
+    system = VARSystem(cfg)
+    run = trainer(
+        tmp_path,
+        strategy="ddp_spawn",
+        devices=2,
+        max_epochs=1,
+        limit_train_batches=1,
+        num_sanity_val_steps=0,
+        use_distributed_sampler=False,
+    )
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", ".*does not have many workers.*")
+        run.fit(system, DataLoader(Windows(2, 12), batch_size=1), DataLoader(RankWindows(12)))
+    # The weights came back from rank 0; the threshold must use the windows of both ranks.
+    phi = system.state_model.phi(system._trunk(RankWindows(12).batch.obs.flatten(0, 1)))
+    near, far = window_pair_distances(phi.view(4, 13, -1).detach())
+    expected = youden_threshold(near, far)
+    assert expected is not None
+    assert system.stop_threshold.item() == pytest.approx(expected.threshold, abs=1e-5)

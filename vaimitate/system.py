@@ -183,7 +183,9 @@ class VARSystem(L.LightningModule):
         """Shared by train and val: losses, then every term and metric logged as ``stage/name``."""
         out = self.compute_losses(batch)
         train = stage == "train"
-        kw: dict[str, Any] = {"on_step": train, "on_epoch": True, "batch_size": batch.obs.shape[0]}
+        # Train logs per step (the Trainer's log_every_n_steps thins it), val per epoch, so the
+        # logger sees exactly ``train/loss`` and ``val/loss`` (no ``_step``/``_epoch`` suffixes).
+        kw: dict[str, Any] = {"on_step": train, "on_epoch": not train, "batch_size": len(batch.obs)}
         self.log(f"{stage}/loss", out.loss, prog_bar=True, sync_dist=not train, **kw)
         for name, value in out.terms.items():
             self.log(f"{stage}/{name}", value, prog_bar=name in PROG_BAR, sync_dist=not train, **kw)
@@ -203,6 +205,10 @@ class VARSystem(L.LightningModule):
 
     def training_step(self, batch: Window, batch_idx: int) -> Tensor:
         return self._step(batch, "train")
+
+    def on_train_epoch_end(self) -> None:
+        for metric in self.train_metrics.values():
+            metric.reset()  # logged per step only, so nobody else resets them
 
     def validation_step(self, batch: Window, batch_idx: int) -> None:
         self._step(batch, "val")

@@ -5,8 +5,10 @@
      0.29 m above the floor, looking along the base's x axis. -->
 <robot name="turtlebot2">
   <link name="base_link">
+    <!-- inertial frame at the link origin: pybullet places a base by its inertial frame, so an
+         offset here would sink the robot into the floor when its pose is set -->
     <inertial>
-      <origin xyz="0 0 0.12"/>
+      <origin xyz="0 0 0"/>
       <mass value="2.4"/>
       <inertia ixx="0.02" ixy="0" ixz="0" iyy="0.02" iyz="0" izz="0.04"/>
     </inertial>

@@ -38,6 +38,11 @@ class Robot:
         # hide every link from the camera: the robot's own meshes would cover the view and cost time
         for link in range(-1, p.getNumJoints(self.id, physicsClientId=client)):
             p.changeVisualShape(self.id, link, rgbaColor=[0, 0, 0, 0], physicsClientId=client)
+        if motion == "dynamic":
+            # the casters (spheres on the base link) must slide, the wheels must grip
+            p.changeDynamics(self.id, -1, lateralFriction=0.0, physicsClientId=client)
+            for joint in (0, 1):
+                p.changeDynamics(self.id, joint, lateralFriction=1.0, physicsClientId=client)
         self.pose = (0.0, 0.0, 0.0)
 
     # --- pose and contacts -------------------------------------------------------------------

@@ -24,7 +24,7 @@ def _grid(period: int) -> tuple[np.ndarray, np.ndarray]:
 
 def _solid(grey: float, period: int, rng: np.random.Generator) -> np.ndarray:
     # a faint grain so that a flat panel still gives the network some texture to lock on
-    return np.clip(grey + rng.normal(0, 0.02, (SIZE, SIZE)), 0, 1)
+    return np.full((SIZE, SIZE), grey)
 
 
 def _vstripes(grey: float, period: int, rng: np.random.Generator) -> np.ndarray:
@@ -91,7 +91,7 @@ def make_texture(pattern: str, grey: float, period: int, rng: np.random.Generato
         raise ValueError(f"unknown texture pattern '{pattern}' (valid: {', '.join(PATTERNS)})")
     img = PATTERNS[pattern](float(grey), int(period), rng)
     # texel grain on every pattern: even a close-up of one stripe is never a flat, blank frame
-    img = img + rng.normal(0.0, 0.02, img.shape)
+    img = img + rng.normal(0.0, 0.008, img.shape)
     grey8 = (np.clip(img, 0.0, 1.0) * 255).round().astype(np.uint8)
     return np.repeat(grey8[..., None], 3, axis=2)
 

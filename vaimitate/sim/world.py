@@ -26,6 +26,7 @@ class World:
         self.client = p.connect(p.DIRECT)
         try:
             self.room = build_room(self.client, env.room, layout)
+            p.setGravity(0, 0, -9.81, physicsClientId=self.client)  # used in dynamic mode only
             self.robot = Robot(self.client, self.room.floor_id, env.motion)
             self.camera = Camera(self.client, env.camera)
         except Exception:

@@ -1,0 +1,37 @@
+"""Shared fixtures: real worlds and real (tiny) datasets, built once per test session."""
+
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+import pytest
+
+from vaimitate.config import CollectConfig, EnvConfig
+from vaimitate.data.collect import collect
+from vaimitate.sim.world import World
+
+TINY = CollectConfig(steps=120, shard_size=40, seed=3)
+
+
+@pytest.fixture(scope="session")
+def world() -> World:
+    w = World(EnvConfig())
+    yield w
+    w.close()
+
+
+@pytest.fixture(scope="session")
+def tiny_dataset(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """120 transitions in 3 shards, collected by two workers (read-only: copy to modify)."""
+    out = tmp_path_factory.mktemp("tiny") / "data"
+    collect(out, EnvConfig(), TINY, workers=2, warn=lambda m: None)
+    return out
+
+
+@pytest.fixture
+def dataset_copy(tiny_dataset: Path, tmp_path: Path) -> Path:
+    """A private copy of the tiny dataset that a test may damage."""
+    dst = tmp_path / "data"
+    shutil.copytree(tiny_dataset, dst)
+    return dst
