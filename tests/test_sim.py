@@ -88,7 +88,7 @@ def test_exploration_segments_end_at_bumps(world: World) -> None:
     assert np.array_equal(np.flatnonzero(np.diff(traj.segment)), ends[:-1])
     assert traj.collided[ends[:-1]].all()  # every segment but the last ended with a bump
     # inside a segment the poses follow the actions: one step is at most 10 cm
-    inside = np.flatnonzero((traj.action[:-1] >= 0))
+    inside = np.flatnonzero(traj.action[:-1] >= 0)
     step = np.hypot(*(traj.pose[inside + 1, :2] - traj.pose[inside, :2]).T)
     assert step.max() <= 0.1 + 1e-5
 

@@ -103,7 +103,7 @@ def collect(
     with clean_errors():
         from rich.console import Console
 
-        from vaimitate.data.collect import collect as run
+        from vaimitate.data.collect import prepare, run_job
 
         env_over, over = _split_env(overrides or [])
         env = C.load(C.EnvConfig, _config_path(env_config, "env"), env_over)
@@ -112,10 +112,11 @@ def collect(
             C.merge(base, {"steps": steps, "seed": seed}), C.parse_overrides(over)))
         shard_range = _parse_range(shards) if shards else None
         console = Console(stderr=True)
+        job = prepare(out, env, cfg, workers or os.cpu_count() or 1, shard_range, overwrite,
+                      warn=lambda m: console.print(f"[yellow]{m}"))
         bar, update = _progress("collect")
         with bar:
-            manifest = run(out, env, cfg, workers or os.cpu_count() or 1, shard_range, overwrite,
-                           progress=update, warn=lambda m: console.print(f"[yellow]{m}"))
+            manifest = run_job(job, progress=update)
         missing = manifest["missing_shards"]
         typer.echo(f"{out}: {manifest['transitions']} transitions in {len(manifest['shards'])} "
                    f"shards, {manifest['bytes'] / 1e6:.1f} MB, "

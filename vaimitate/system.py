@@ -37,7 +37,13 @@ from vaimitate.models import (
     frames_to_float,
 )
 from vaimitate.objective import FORWARD_LOSSES, Terms, weighted_sum
-from vaimitate.threshold import unit_distance, window_pair_distances, youden_threshold
+from vaimitate.threshold import (
+    FAR_MIN_GAP,
+    gather_1d,
+    unit_distance,
+    window_pair_distances,
+    youden_threshold,
+)
 
 
 class Variant(NamedTuple):
@@ -153,8 +159,8 @@ class VARSystem(L.LightningModule):
         inverse_logits = self.inverse(phi[:, :-1], phi[:, 1:]).flatten(0, 1)  # (B*T, 4)
         inverse = losses.inverse_ce(inverse_logits, action)
         if preds_all is None or self.policy is None:  # the Inverse baseline
-            terms = {"inverse": inverse}
-            return StepOutput(inverse, terms, phi, action, inverse_logits, None, None)
+            only = {"inverse": inverse}
+            return StepOutput(inverse, only, phi, action, inverse_logits, None, None)
 
         preds = preds_all[: b * t1].unflatten(0, (b, t1))[:, :-1].flatten(0, 1)  # (B*T, 4, D)
         rows = torch.arange(b * t, device=action.device)
@@ -222,26 +228,14 @@ class VARSystem(L.LightningModule):
     def on_validation_epoch_start(self) -> None:
         self._near, self._far = [], []
 
-    def _gather_cat(self, parts: list[Tensor]) -> Tensor:
-        """This rank's 1-D tensors and every other rank's, concatenated (lengths may differ)."""
-        local = torch.cat(parts) if parts else torch.zeros(0, device=self.device)
-        if self.trainer.world_size <= 1:
-            return local
-        counts = self.all_gather(torch.tensor([local.numel()], device=local.device)).flatten()
-        longest = int(counts.max())
-        if longest == 0:
-            return local
-        padded = torch.zeros(longest, device=local.device, dtype=local.dtype)
-        padded[: local.numel()] = local
-        everyone = self.all_gather(padded)  # (world, longest)
-        return torch.cat([everyone[r, : int(n)] for r, n in enumerate(counts)])
-
     def on_validation_epoch_end(self) -> None:
-        near, far = self._gather_cat(self._near), self._gather_cat(self._far)
+        gather = (self.all_gather, self.trainer.world_size, self.device)
+        near, far = gather_1d(self._near, *gather), gather_1d(self._far, *gather)
         self._near, self._far = [], []
         found = youden_threshold(near.cpu(), far.cpu())
         if found is None:
-            rank_zero_warn("no stop threshold: validation windows need more than 11 frames")
+            need = FAR_MIN_GAP + 2
+            rank_zero_warn(f"no stop threshold fitted: validation windows need {need}+ frames")
             return
         if not self.trainer.sanity_checking:
             self.stop_threshold.fill_(found.threshold)

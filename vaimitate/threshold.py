@@ -8,6 +8,7 @@ J = TPR(near) − FPR(far), the shares of near and far pairs under it.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import NamedTuple
 
 import torch
@@ -51,6 +52,30 @@ def window_pair_distances(
     near = (gap >= 1) & (gap <= near_max_gap)
     far = gap > far_min_gap
     return dist[:, near].flatten(), dist[:, far].flatten()
+
+
+def gather_1d(
+    parts: list[Tensor],
+    all_gather: Callable[[Tensor], Tensor],
+    world: int,
+    device: torch.device | str = "cpu",
+) -> Tensor:
+    """This rank's 1-D tensors and every other rank's, concatenated; lengths may differ by rank.
+
+    ``all_gather`` is ``LightningModule.all_gather``: (n,) -> (world, n) with equal n on every
+    rank, so each rank pads to the longest and the padding is cut off again.
+    """
+    local = torch.cat(parts) if parts else torch.zeros(0, device=device)
+    if world <= 1:
+        return local
+    counts = all_gather(torch.tensor([local.numel()], device=local.device)).flatten()  # (world,)
+    longest = int(counts.max())
+    if longest == 0:
+        return local
+    padded = torch.zeros(longest, device=local.device, dtype=local.dtype)
+    padded[: local.numel()] = local
+    everyone = all_gather(padded)  # (world, longest)
+    return torch.cat([everyone[r, : int(n)] for r, n in enumerate(counts)])
 
 
 def youden_threshold(near: Tensor, far: Tensor) -> Calibration | None:

@@ -127,15 +127,22 @@ def _raise_interrupt(signum: int, frame: Any) -> None:
     raise KeyboardInterrupt
 
 
-def collect(out: Path, env: EnvConfig, cfg: CollectConfig, workers: int = 1,
-            shard_range: tuple[int, int] | None = None, overwrite: bool = False,
-            progress: Callable[[int, int], Any] | None = None,
-            warn: Callable[[str], None] = print) -> dict[str, Any]:
-    """Collect what is missing of the dataset in ``out`` and rebuild its manifest.
+@dataclass(frozen=True)
+class Job:
+    """What one `collect` invocation will do, decided before anything is written."""
 
-    ``progress(total, advance)`` is called with the total first (advance 0), then with steps done.
-    Returns the manifest.
-    """
+    out: Path
+    env: EnvConfig
+    cfg: CollectConfig
+    workers: int
+    todo: list[Task]
+    attrs: dict[str, Any]
+
+
+def prepare(out: Path, env: EnvConfig, cfg: CollectConfig, workers: int = 1,
+            shard_range: tuple[int, int] | None = None, overwrite: bool = False,
+            warn: Callable[[str], None] = print) -> Job:
+    """Check the request and the folder, and list the shards still to collect."""
     if cfg.steps <= 0:
         raise CollectError(f"--steps must be positive, got {cfg.steps}")
     if cfg.shard_size <= 0:
@@ -143,26 +150,42 @@ def collect(out: Path, env: EnvConfig, cfg: CollectConfig, workers: int = 1,
     if workers < 1:
         raise CollectError(f"--workers must be at least 1, got {workers}")
     out = Path(out)
-    _check_folder(out)
     ej, cj, ident = collect_identity(env, cfg)
+    _check_folder(out)
     tasks = plan(cfg.steps, cfg.shard_size)
     if shard_range is not None:
         lo, hi = shard_range
         tasks = [t for t in tasks if lo <= t.index < hi]
     todo = pending(out, tasks, ident, overwrite, warn)
-    for t in todo:  # temporary files of shards we are about to write are ours to discard
-        for tmp in out.glob(schema.shard_name(t.index) + ".tmp-*"):
-            tmp.unlink(missing_ok=True)
     attrs = {"env": ej, "collect": cj, "identity": ident, "seed": cfg.seed}
+    return Job(out, env, cfg, workers, todo, attrs)
+
+
+def run_job(job: Job, progress: Callable[[int, int], Any] | None = None) -> dict[str, Any]:
+    """Collect the job's shards and rebuild the manifest; returns the manifest.
+
+    ``progress(total, advance)`` is called with the total first (advance 0), then with steps done.
+    """
+    for t in job.todo:  # temporary files of shards we are about to write are ours to discard
+        for tmp in job.out.glob(schema.shard_name(t.index) + ".tmp-*"):
+            tmp.unlink(missing_ok=True)
     if progress:
-        progress(sum(t.transitions for t in todo), 0)
+        progress(sum(t.transitions for t in job.todo), 0)
     checksums: dict[int, str] = {}
     start = time.perf_counter()
-    if todo:
-        checksums = _run(todo, out, env, cfg, attrs, workers, progress)
-    manifest = write_manifest(out, cfg.steps, cfg.shard_size, known=checksums)
+    if job.todo:
+        checksums = _run(job.todo, job.out, job.env, job.cfg, job.attrs, job.workers, progress)
+    manifest = write_manifest(job.out, job.cfg.steps, job.cfg.shard_size, known=checksums)
     manifest["collect_seconds"] = round(time.perf_counter() - start, 2)
     return manifest
+
+
+def collect(out: Path, env: EnvConfig, cfg: CollectConfig, workers: int = 1,
+            shard_range: tuple[int, int] | None = None, overwrite: bool = False,
+            progress: Callable[[int, int], Any] | None = None,
+            warn: Callable[[str], None] = print) -> dict[str, Any]:
+    """Collect what is missing of the dataset in ``out`` and rebuild its manifest."""
+    return run_job(prepare(out, env, cfg, workers, shard_range, overwrite, warn), progress)
 
 
 def _run(todo: list[Task], out: Path, env: EnvConfig, cfg: CollectConfig, attrs: dict[str, Any],

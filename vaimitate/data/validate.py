@@ -70,12 +70,12 @@ def validate(folder: Path) -> tuple[list[str], int]:
         problems.append(f"{schema.MANIFEST}: missing or unreadable (rerun `vaimitate collect`)")
     env_ref: str | None = None
     for path in paths:
+        entry = listed.pop(path.name, None)
         try:
             info = read_info(path)
         except ShardError as e:
             problems.append(str(e))
             continue
-        entry = listed.pop(path.name, None)
         if manifest is not None and entry is None:
             problems.append(f"{path.name}: not listed in {schema.MANIFEST}")
         elif entry is not None and sha256(path) != entry["sha256"]:

@@ -1,0 +1,5 @@
+"""`python -m vaimitate` runs the CLI."""
+
+from vaimitate.cli import app
+
+app()
