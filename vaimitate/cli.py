@@ -33,6 +33,7 @@ def clean_errors() -> Iterator[None]:
 
     try:
         yield
+    # FitError and the other domain errors are ValueErrors: caught without importing torch here
     except (C.ConfigError, CollectError, ShardError, DatasetError, RoomError,
             FileNotFoundError, ValueError) as e:
         typer.secho(f"error: {e}", err=True, fg="red")
@@ -86,10 +87,11 @@ def _progress(description: str) -> tuple[Any, Any]:
 
 @app.command()
 def collect(
-    steps: Annotated[int, typer.Option(help="Target total of stored transitions.")] = 70_000,
+    steps: Annotated[int | None, typer.Option(
+        help="Target total of stored transitions [default: 70000].")] = None,
     out: Annotated[Path, typer.Option(help="Dataset folder.")] = Path("data/exploration"),
     workers: Annotated[int, typer.Option(help="Worker processes (default: CPU cores).")] = 0,
-    seed: Annotated[int, typer.Option(help="Base seed of the dataset.")] = 0,
+    seed: Annotated[int | None, typer.Option(help="Base seed of the dataset [default: 0].")] = None,
     config: Annotated[Path | None, typer.Option(help="YAML (or name in configs/collect/).")] = None,
     env_config: Annotated[Path | None, typer.Option(
         "--env", help="Environment YAML (or name in configs/env/).")] = None,
@@ -108,8 +110,8 @@ def collect(
         env_over, over = _split_env(overrides or [])
         env = C.load(C.EnvConfig, _config_path(env_config, "env"), env_over)
         base = C.read_yaml(_config_path(config, "collect")) if config else {}
-        cfg = C.from_dict(C.CollectConfig, C.merge(
-            C.merge(base, {"steps": steps, "seed": seed}), C.parse_overrides(over)))
+        given = {k: v for k, v in {"steps": steps, "seed": seed}.items() if v is not None}
+        cfg = C.from_dict(C.CollectConfig, C.merge(C.merge(base, given), C.parse_overrides(over)))
         shard_range = _parse_range(shards) if shards else None
         console = Console(stderr=True)
         job = prepare(out, env, cfg, workers or os.cpu_count() or 1, shard_range, overwrite,
@@ -178,3 +180,38 @@ def data_render(
                  render.video(frames, out / f"segment-{shard}-{segment}.gif")]
         for p in paths:
             typer.echo(str(p))
+
+
+@app.command()
+def fit(
+    data: Annotated[Path, typer.Option(help="Dataset folder.")] = Path("data/exploration"),
+    loss: Annotated[str | None, typer.Option(help="regression | triplet | ntuple.")] = None,
+    fusion: Annotated[str | None, typer.Option(help="concat | gated.")] = None,
+    model: Annotated[str | None, typer.Option(help="ours | zsi | inverse.")] = None,
+    max_epochs: Annotated[int | None, typer.Option(help="Training epochs.")] = None,
+    seed: Annotated[int | None, typer.Option(help="Seed of split, windows and weights.")] = None,
+    devices: Annotated[str, typer.Option(help="Devices (auto, or a count: 2 = DDP).")] = "auto",
+    resume: Annotated[Path | None, typer.Option(help="Resume from this last.ckpt.")] = None,
+    config: Annotated[Path | None, typer.Option(help="YAML (or name in configs/fit/).")] = None,
+    overrides: Overrides = None,
+    runs: Annotated[Path, typer.Option(help="Folder of run folders.")] = Path("runs"),
+    name: Annotated[str | None, typer.Option(help="Run folder name (default: time-variant).")]
+    = None,
+) -> None:
+    """Train the forward, inverse and policy models on goal-relabelled windows."""
+    with clean_errors():
+        from vaimitate.train import fit as run_fit
+
+        base = C.read_yaml(_config_path(config, "fit")) if config else {}
+        given = {k: v for k, v in {"loss": loss, "fusion": fusion, "model": model,
+                                   "max_epochs": max_epochs, "seed": seed}.items()
+                 if v is not None}
+        cfg = C.from_dict(C.FitConfig, C.merge(C.merge(base, given),
+                                               C.parse_overrides(overrides or [])))
+        if resume is not None and config is None and not given and not overrides:
+            from vaimitate.train import cfg_from_checkpoint
+
+            cfg = cfg_from_checkpoint(resume)  # a bare --resume continues the run as it was
+        dev: int | str = int(devices) if devices.isdigit() else devices
+        run = run_fit(data, cfg, runs, dev, resume, name)
+        typer.echo(f"run folder: {run}")

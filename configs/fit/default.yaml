@@ -1,0 +1,9 @@
+# The paper's settings (DESIGN §5): Ours-C-N. Values here override the FitConfig defaults.
+model: ours
+fusion: concat
+loss: ntuple
+batch_size: 16
+window: 20
+lr: 1.0e-4
+beta: 0.1
+eta: 0.1

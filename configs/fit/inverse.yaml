@@ -1,0 +1,2 @@
+# The Inverse baseline (Nair et al.): encoder + inverse model only.
+model: inverse

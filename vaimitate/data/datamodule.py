@@ -1,0 +1,149 @@
+"""Goal-relabelled training windows: a LightningDataModule over the exploration shards.
+
+A window is T consecutive transitions inside one segment (frames s_0..s_T, actions a_0..a_{T-1})
+and its goal is the window's last frame s_T: the paper changes the goal every 20 frames. Each
+training epoch cuts every segment into non-overlapping windows from a random offset (seeded by
+(seed, epoch)), so an epoch sees each transition about once and successive epochs see different
+window boundaries. Validation uses offset 0, always the same windows.
+"""
+
+from __future__ import annotations
+
+import logging
+from pathlib import Path
+
+import lightning as L
+import numpy as np
+import torch
+from torch.utils.data import DataLoader, Dataset
+
+from vaimitate.config import FitConfig
+from vaimitate.data.batch import Window
+from vaimitate.data.frames import (
+    FRAME_BYTES,
+    Catalog,
+    DiskFrames,
+    MemoryFrames,
+    available_ram,
+    load_catalog,
+)
+from vaimitate.data.validate import DatasetError
+
+log = logging.getLogger(__name__)
+IN_MEMORY = ("auto", "always", "never")
+
+
+def segment_spans(cat: Catalog) -> np.ndarray:
+    """(G, 2) [first frame, number of transitions] of every segment."""
+    starts = np.flatnonzero(np.r_[True, np.diff(cat.segment) != 0])
+    ends = np.r_[starts[1:], len(cat.segment)]
+    return np.stack([starts, ends - starts - 1], axis=1)
+
+
+def split_segments(n_segments: int, val_fraction: float, seed: int) -> tuple[np.ndarray, ...]:
+    """(train, val) segment numbers: a seeded permutation, never a window-level split."""
+    order = np.random.default_rng([seed, 0x5EED]).permutation(n_segments)
+    n_val = int(round(n_segments * val_fraction))
+    if val_fraction > 0:
+        n_val = min(max(n_val, 1), n_segments - 1)
+    return np.sort(order[n_val:]), np.sort(order[:n_val])
+
+
+def window_starts(spans: np.ndarray, T: int, rng: np.random.Generator | None) -> np.ndarray:
+    """First frames of non-overlapping T-step windows in each span (random offset if rng)."""
+    out = []
+    for first, n in spans:
+        if n < T:
+            continue
+        off = int(rng.integers(0, min(T, n - T + 1))) if rng is not None else 0
+        out.append(first + np.arange(off, n - T + 1, T))
+    return np.concatenate(out) if out else np.zeros(0, dtype=np.int64)
+
+
+class WindowDataset(Dataset):
+    """Windows at given start frames; items are unbatched ``Window`` tuples."""
+
+    def __init__(self, cat: Catalog, frames: MemoryFrames | DiskFrames, starts: np.ndarray,
+                 T: int):
+        self.frames, self.starts, self.T = frames, starts, T
+        self.action, self.segment, self.pose = cat.action, cat.segment, cat.pose
+
+    def __len__(self) -> int:
+        return len(self.starts)
+
+    def __getitem__(self, i: int) -> Window:
+        lo = int(self.starts[i])
+        hi = lo + self.T + 1
+        obs = torch.from_numpy(np.ascontiguousarray(self.frames.get(lo, hi)))[:, None]
+        act = torch.from_numpy(self.action[lo: hi - 1].copy())
+        prev = torch.empty_like(act)
+        prev[1:] = act[:-1]
+        # the action before the window counts only if it belongs to the same segment
+        same = lo > 0 and self.segment[lo - 1] == self.segment[lo]
+        prev[0] = int(self.action[lo - 1]) if same else -1
+        pose = torch.from_numpy(self.pose[lo:hi].copy())
+        return Window(obs=obs, action=act, prev_action=prev, goal=obs[-1].clone(), pose=pose)
+
+
+class WindowDataModule(L.LightningDataModule):
+    """Train/val windows of the dataset in ``folder`` for a ``FitConfig``."""
+
+    def __init__(self, folder: Path, cfg: FitConfig):
+        super().__init__()
+        if cfg.in_memory not in IN_MEMORY:
+            raise ValueError(f"unknown in_memory '{cfg.in_memory}' (valid: {', '.join(IN_MEMORY)})")
+        if cfg.window < 1:
+            raise ValueError(f"window must be at least 1, got {cfg.window}")
+        self.folder, self.cfg = Path(folder), cfg
+        self.cat = load_catalog(self.folder)  # cheap: small arrays only; raises on a bad folder
+        spans = segment_spans(self.cat)
+        self.train_seg, self.val_seg = split_segments(len(spans), cfg.val_fraction, cfg.seed)
+        self.train_spans, self.val_spans = spans[self.train_seg], spans[self.val_seg]
+        T, B = cfg.window, cfg.batch_size
+        if len(window_starts(self.train_spans, T, None)) < B:
+            raise DatasetError(
+                f"{self.folder}: too small for one batch of {B} windows of {T} steps in the "
+                f"training split (longest segment: {int(spans[:, 1].max())} transitions)")
+        if cfg.val_fraction > 0 and len(window_starts(self.val_spans, T, None)) == 0:
+            raise DatasetError(f"{self.folder}: no {T}-step window in the validation segments; "
+                               "collect more steps or lower `window`")
+        self.frames: MemoryFrames | DiskFrames | None = None
+
+    @property
+    def frames_bytes(self) -> int:
+        return int(self.cat.offsets[-1]) * FRAME_BYTES
+
+    def use_memory(self) -> bool:
+        if self.cfg.in_memory == "auto":
+            return self.frames_bytes < 0.5 * available_ram()
+        return self.cfg.in_memory == "always"
+
+    def setup(self, stage: str | None = None) -> None:
+        if self.frames is not None:
+            return
+        if self.use_memory():
+            log.info("holding %d greyscale frames in RAM: %.0f MB", self.cat.offsets[-1],
+                     self.frames_bytes / 1e6)
+            self.frames = MemoryFrames(self.cat, self.folder / ".cache")
+        else:
+            log.info("reading frames from the shards per window (%.0f MB would not fit in RAM)",
+                     self.frames_bytes / 1e6)
+            self.frames = DiskFrames(self.cat)
+
+    def _loader(self, starts: np.ndarray, shuffle: bool, seed: int) -> DataLoader:
+        assert self.frames is not None, "call setup() first"
+        ds = WindowDataset(self.cat, self.frames, starts, self.cfg.window)
+        n = self.cfg.num_workers
+        return DataLoader(ds, batch_size=self.cfg.batch_size, shuffle=shuffle, drop_last=shuffle,
+                          num_workers=n, persistent_workers=False,
+                          generator=torch.Generator().manual_seed(seed) if shuffle else None)
+
+    def train_dataloader(self) -> DataLoader:
+        # rebuilt every epoch (Trainer(reload_dataloaders_every_n_epochs=1)): new offsets
+        epoch = self.trainer.current_epoch if self.trainer is not None else 0
+        rng = np.random.default_rng([self.cfg.seed, epoch])
+        starts = window_starts(self.train_spans, self.cfg.window, rng)
+        return self._loader(starts, shuffle=True, seed=self.cfg.seed * 100_003 + epoch)
+
+    def val_dataloader(self) -> DataLoader:
+        return self._loader(window_starts(self.val_spans, self.cfg.window, None), False, 0)

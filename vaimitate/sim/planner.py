@@ -1,0 +1,89 @@
+"""Shortest paths in the action lattice: A* over (x, y, heading) with the robot's collisions.
+
+The lattice is what the agent can actually do: headings in multiples of the turn step, moves of
+one forward step, a forward move that would collide is not an edge. A path ends as soon as the
+robot is inside the goal region (within ``tol_m`` and ``tol_deg`` of the goal pose), which is the
+success rule of a trial, so the path length is the fewest steps a perfect agent needs.
+"""
+
+from __future__ import annotations
+
+import heapq
+import math
+from dataclasses import dataclass
+
+from vaimitate.sim.robot import wrap
+from vaimitate.sim.world import World
+
+Pose = tuple[float, float, float]
+
+
+@dataclass(frozen=True)
+class Region:
+    """The goal region: a pose and tolerances."""
+
+    x: float
+    y: float
+    yaw: float
+    tol_m: float
+    tol_deg: float
+
+    def contains(self, x: float, y: float, yaw: float) -> bool:
+        return (math.hypot(x - self.x, y - self.y) <= self.tol_m
+                and abs(math.degrees(wrap(yaw - self.yaw))) <= self.tol_deg)
+
+
+def shortest_path(world: World, start: Pose, goal: Region, max_steps: int = 80,
+                  max_nodes: int = 200_000) -> list[int] | None:
+    """The fewest actions (0 forward, 1 right, 2 left) from ``start`` into ``goal``, or None.
+
+    Positions are merged on a 1 cm grid: two lattice paths that end within a centimetre with the
+    same heading are the same state, which keeps the search small without changing its length.
+    """
+    step = world.env.forward_step_m
+    turn = math.radians(world.env.turn_step_deg)
+    n_head = round(2 * math.pi / turn)
+
+    def key(x: float, y: float, h: int) -> tuple[int, int, int]:
+        return round(x * 100), round(y * 100), h % n_head
+
+    def heuristic(x: float, y: float, h: int) -> float:
+        # admissible: each forward step covers at most `step` metres, each turn `turn` radians
+        d = max(0.0, math.hypot(x - goal.x, y - goal.y) - goal.tol_m) / step
+        a = max(0.0, abs(math.degrees(wrap(h * turn + start[2] - goal.yaw))) - goal.tol_deg)
+        return max(d, a / world.env.turn_step_deg)
+
+    x0, y0 = start[0], start[1]
+    free: dict[tuple[int, int], bool] = {}
+    saved = world.pose
+    frontier = [(heuristic(x0, y0, 0), 0, x0, y0, 0, ())]
+    seen = {key(x0, y0, 0): 0}
+    expanded = 0
+    try:
+        while frontier and expanded < max_nodes:
+            _, g, x, y, h, path = heapq.heappop(frontier)
+            if goal.contains(x, y, start[2] + h * turn):
+                return list(path)
+            if g >= max_steps:
+                continue
+            expanded += 1
+            yaw = start[2] + h * turn
+            for action, (nx, ny, nh) in (
+                (0, (x + step * math.cos(yaw), y + step * math.sin(yaw), h)),
+                (1, (x, y, h - 1)), (2, (x, y, h + 1)),
+            ):
+                k = key(nx, ny, nh)
+                if seen.get(k, math.inf) <= g + 1:
+                    continue
+                if action == 0:
+                    cell = k[:2]
+                    if cell not in free:
+                        free[cell] = world.is_free(nx, ny, yaw)
+                    if not free[cell]:
+                        continue
+                seen[k] = g + 1
+                heapq.heappush(frontier, (g + 1 + heuristic(nx, ny, nh), g + 1, nx, ny, nh,
+                                          (*path, action)))
+        return None
+    finally:
+        world.robot.set_pose(*saved)
