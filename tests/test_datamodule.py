@@ -16,7 +16,7 @@ from vaimitate.data.frames import load_catalog
 from vaimitate.data.validate import DatasetError
 from vaimitate.sim.camera import to_model_view
 
-CFG = FitConfig(window=8, batch_size=4, val_fraction=0.2, dim=32)
+CFG = FitConfig(window=12, batch_size=4, val_fraction=0.2, dim=32)
 
 
 def module(folder: Path, **kw: object) -> WindowDataModule:
@@ -33,8 +33,8 @@ def test_windows_stay_in_one_segment_and_goal_is_the_last_frame(tiny_dataset: Pa
     for i in range(len(ds)):
         lo = int(ds.starts[i])
         w = ds[i]
-        assert w.obs.shape == (9, 1, 42, 42) and w.obs.dtype == torch.uint8
-        assert len(set(cat.segment[lo: lo + 9].tolist())) == 1  # never crosses a segment
+        assert w.obs.shape == (13, 1, 42, 42) and w.obs.dtype == torch.uint8
+        assert len(set(cat.segment[lo: lo + 13].tolist())) == 1  # never crosses a segment
         assert (w.action >= 0).all() and (w.action < 4).all()
         assert torch.equal(w.goal, w.obs[-1])
         assert torch.equal(w.prev_action[1:], w.action[:-1])

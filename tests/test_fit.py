@@ -36,7 +36,7 @@ def test_fast_dev_run_of_every_fit_config(path: Path, tiny_dataset: Path, tmp_pa
 
 
 def metrics(run: Path) -> list[dict[str, str]]:
-    with open(run / "metrics.csv") as fh:
+    with open(run / "logs" / "version_0" / "metrics.csv") as fh:
         return [r for r in csv.DictReader(fh) if r.get("train/loss")]
 
 
@@ -65,6 +65,8 @@ def test_same_seed_same_curve_and_resume(tiny_dataset: Path, tmp_path: Path) -> 
     more = dataclasses.replace(cfg, max_epochs=3)
     fit(tiny_dataset, more, tmp_path, resume=a / "checkpoints" / "last.ckpt", progress=False)
     assert json.loads((a / "summary.json").read_text())["epochs"] == 3
+    assert (a / "logs" / "version_1" / "metrics.csv").exists()  # the first part is kept
+    assert metrics(a) == metrics(b)
 
 
 def test_resume_refuses_an_incompatible_checkpoint(tiny_dataset: Path, tmp_path: Path) -> None:
@@ -116,7 +118,8 @@ def test_two_process_ddp_fit_on_cpu(tiny_dataset: Path, tmp_path: Path) -> None:
     env = {**os.environ, "CUDA_VISIBLE_DEVICES": ""}
     res = subprocess.run(
         [sys.executable, "-m", "vaimitate", "fit", "--data", str(tiny_dataset), "--config",
-         "tiny", "--max-epochs", "1", "--devices", "2", "--runs", str(tmp_path), "--name", "ddp"],
+         "tiny", "--max-epochs", "1", "--devices", "2", "--set", "batch_size=2",
+         "--runs", str(tmp_path), "--name", "ddp"],
         capture_output=True, text=True, timeout=300, env=env)
     assert res.returncode == 0, res.stderr[-3000:]
     summary = json.loads((tmp_path / "ddp" / "summary.json").read_text())

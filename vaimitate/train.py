@@ -3,7 +3,7 @@
 A run folder holds:
     config.yaml          the resolved FitConfig, the dataset path and fingerprint
     checkpoints/         last.ckpt and best.ckpt (lowest val/loss); each alone rebuilds the model
-    metrics.csv          every logged metric (CSVLogger)
+    logs/version_K/      metrics.csv of every logged metric (CSVLogger), one version a (re)start
     summary.json         epochs, wall time, final validation metrics, the stop threshold
 """
 
@@ -101,7 +101,9 @@ def fit(data: Path, cfg: FitConfig, runs: Path = Path("runs"), devices: int | st
         max_epochs=cfg.max_epochs, precision=cfg.precision, gradient_clip_val=cfg.grad_clip,
         log_every_n_steps=cfg.log_every, limit_train_batches=cfg.limit_train_batches,
         reload_dataloaders_every_n_epochs=1, callbacks=[ckpt],
-        logger=CSVLogger(run, name="", version=""), default_root_dir=run,
+        # one CSV per (re)start: logs/version_0/metrics.csv, version_1 after a resume. A single
+        # file would be truncated by CSVLogger when a resumed run reopens its folder.
+        logger=CSVLogger(run, name="logs"), default_root_dir=run,
         enable_progress_bar=progress, enable_model_summary=False, fast_dev_run=fast_dev_run,
         num_sanity_val_steps=0, deterministic="warn",
         limit_val_batches=1.0 if has_val else 0)
