@@ -105,8 +105,11 @@ class RoomBuilder:
         return p.loadTexture(str(path), physicsClientId=self.client)
 
     def _textured(self, body: int, spec: dict[str, Any]) -> None:
-        p.changeVisualShape(body, -1, rgbaColor=[1, 1, 1, 1], textureUniqueId=self._texture(spec),
-                            physicsClientId=self.client)
+        """One texture on every link of ``body`` (r2d2 alone has 15 coloured links)."""
+        tex = self._texture(spec)
+        for link in range(-1, p.getNumJoints(body, physicsClientId=self.client)):
+            p.changeVisualShape(body, link, rgbaColor=[1, 1, 1, 1], textureUniqueId=tex,
+                                physicsClientId=self.client)
 
     def build(self) -> Room:
         lay, c = self.layout, self.client

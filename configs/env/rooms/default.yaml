@@ -1,4 +1,5 @@
 # The default furnished room: 6 m x 6 m, walls 2.6 m high with a ceiling, 15 pieces.
+# Every surface carries a texture with texel grain, so no close-up is ever a flat blank frame.
 # Brightness, not hue, is what a 42x42 greyscale view keeps, so every panel and piece is chosen
 # for its grey level and pattern. Positions in metres, yaw in degrees, grey in [0, 1].
 size: [6.0, 6.0]
@@ -25,9 +26,9 @@ objects:
   - {name: shelf, kind: sdf, path: kiva_shelf/model.sdf, pos: [2.3, 2.3], yaw: 0}
   - {name: table_a, kind: table, path: table/table.urdf, pos: [-1.6, 1.9], yaw: 0}
   - {name: table_b, kind: table, path: table/table.urdf, pos: [1.0, -2.2], yaw: 90}
-  - {name: r2d2, kind: urdf, path: r2d2.urdf, pos: [0.0, 1.0, 0.47], yaw: 30}
-  - {name: teddy, kind: urdf, path: teddy_vhacd.urdf, pos: [-2.4, -0.6], yaw: 90, scale: 5.0}
-  - {name: duck, kind: urdf, path: duck_vhacd.urdf, pos: [1.8, 1.0, 0.15], yaw: 200, scale: 5.0}
+  - {name: r2d2, kind: urdf, path: r2d2.urdf, pos: [0.0, 1.0, 0.47], yaw: 30, grey: 0.85}
+  - {name: teddy, kind: urdf, path: teddy_vhacd.urdf, pos: [-2.4, -0.6], yaw: 90, scale: 5.0, grey: 0.6}
+  - {name: duck, kind: urdf, path: duck_vhacd.urdf, pos: [1.8, 1.0, 0.15], yaw: 200, scale: 5.0, grey: 0.9}
   - {name: ball, kind: urdf, path: soccerball.urdf, pos: [-0.6, -1.1, 0.15], scale: 0.3}
   - {name: cube_light, kind: urdf, path: cube.urdf, pos: [1.0, 0.0, 0.2], yaw: 20, scale: 0.4, grey: 0.95}
   - {name: cube_dark, kind: urdf, path: cube.urdf, pos: [-2.5, -2.5, 0.25], yaw: 10, scale: 0.5, grey: 0.1}
