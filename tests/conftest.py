@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import shutil
 from pathlib import Path
 
@@ -35,3 +36,21 @@ def dataset_copy(tiny_dataset: Path, tmp_path: Path) -> Path:
     dst = tmp_path / "data"
     shutil.copytree(tiny_dataset, dst)
     return dst
+
+
+@pytest.fixture(scope="session")
+def tiny_checkpoints(tiny_dataset: Path, tmp_path_factory: pytest.TempPathFactory
+                     ) -> dict[str, Path]:
+    """last.ckpt of a one-epoch tiny fit of each model (ours, zsi, inverse)."""
+    from vaimitate.config import FitConfig, load
+    from vaimitate.train import fit
+
+    cli_configs = Path(__file__).resolve().parents[1] / "configs" / "fit"
+    base = load(FitConfig, cli_configs / "tiny.yaml", ["max_epochs=1"])
+    runs = tmp_path_factory.mktemp("runs")
+    out = {}
+    for model in ("ours", "zsi", "inverse"):
+        cfg = dataclasses.replace(base, model=model)
+        run = fit(tiny_dataset, cfg, runs, name=model, progress=False)
+        out[model] = run / "checkpoints" / "last.ckpt"
+    return out

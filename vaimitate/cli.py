@@ -59,7 +59,7 @@ def _config_path(path: Path | None, kind: str) -> Path | None:
     raise C.ConfigError(f"config '{path}' not found (nor {named})")
 
 
-def _progress(description: str) -> tuple[Any, Any]:
+def _progress(description: str, unit: str = "steps") -> tuple[Any, Any]:
     from rich.progress import (
         BarColumn,
         MofNCompleteColumn,
@@ -80,7 +80,7 @@ def _progress(description: str) -> tuple[Any, Any]:
         if advance:
             bar.update(task, advance=advance)
             speed = bar.tasks[0].speed
-            bar.update(task, rate=f"{speed:,.0f} steps/s" if speed else "")
+            bar.update(task, rate=f"{speed:,.1f} {unit}/s" if speed else "")
 
     return bar, update
 
@@ -215,3 +215,49 @@ def fit(
         dev: int | str = int(devices) if devices.isdigit() else devices
         run = run_fit(data, cfg, runs, dev, resume, name)
         typer.echo(f"run folder: {run}")
+
+
+@app.command()
+def evaluate(
+    trials: Annotated[int | None, typer.Option(help="Trials per spawn point [default: 5].")]
+    = None,
+    checkpoint: Annotated[list[Path] | None, typer.Option(
+        help="A fit checkpoint (repeatable; default: the latest run's last.ckpt).")] = None,
+    agent: Annotated[list[str] | None, typer.Option(
+        help="random | inverse | zsi | ours (repeatable; default: the checkpoints' models).")]
+    = None,
+    episodes: Annotated[str | None, typer.Option(
+        help="Episodes YAML (or name in configs/evaluate/episodes/).")] = None,
+    out: Annotated[Path | None, typer.Option(help="Output folder [default: results/eval-TIME].")]
+    = None,
+    config: Annotated[Path | None, typer.Option(help="YAML (or name in configs/evaluate/).")]
+    = None,
+    overrides: Overrides = None,
+    videos: Annotated[int, typer.Option(help="Trials per method and episode to film.")] = 1,
+    runs: Annotated[Path, typer.Option(help="Where to look for the latest run.")] = Path("runs"),
+) -> None:
+    """Goal-finding trials from four spawn points: the paper's Table IV, JSON and pictures."""
+    with clean_errors():
+        from datetime import datetime
+
+        from vaimitate import goalfinding as G
+
+        base = C.read_yaml(_config_path(config, "evaluate")) if config else {}
+        given = {k: v for k, v in {"trials": trials, "episodes": episodes}.items()
+                 if v is not None}
+        cfg = C.from_dict(C.EvalConfig, C.merge(C.merge(base, given),
+                                                C.parse_overrides(overrides or [])))
+        if cfg.trials < 1:
+            raise C.ConfigError(f"--trials must be at least 1, got {cfg.trials}")
+        names = agent or []
+        ckpts = list(checkpoint or [])
+        if not ckpts and names != ["random"]:
+            ckpts = [G.latest_checkpoint(runs)]
+        agents, systems = G.build_agents(names, ckpts, cfg)
+        out = out or Path("results") / f"eval-{datetime.now():%Y%m%d-%H%M%S}"
+        bar, update = _progress("trials", "trials")
+        with bar:
+            summary = G.evaluate(agents, systems, cfg, out, progress=update, videos=videos)
+        typer.echo((out / "table.md").read_text())
+        typer.echo(f"written to {out}/ (table.md, trials.json, summary.json, "
+                   f"{len(summary['figures'])} figures, videos)")

@@ -137,6 +137,34 @@ class FitConfig:
     """fraction (or count, if > 1) of training batches per epoch"""
 
 
+@dataclass(frozen=True)
+class EvalConfig:
+    episodes: str = "default"
+    """episodes file: a name under configs/evaluate/episodes/ or a path to a YAML file"""
+    trials: int = 5
+    """trials per spawn point"""
+    max_steps: int = 150
+    """a trial that has not stopped after this many actions fails"""
+    success_m: float = 0.5
+    """a stop within this distance of the goal position ..."""
+    success_deg: float = 45.0
+    """... and this heading error succeeds"""
+    min_path: int = 20
+    """fewest actions from an episode's start into its goal region (episode check)"""
+    max_path: int = 40
+    """most actions from an episode's start into its goal region (episode check)"""
+    min_landmark_pixels: int = 150
+    """a landmark counts as visible in a view from this many pixels (overlap check)"""
+    jitter_m: float = 0.05
+    """standard deviation of the start position jitter of a trial"""
+    jitter_deg: float = 5.0
+    """half-width of the uniform start heading jitter of a trial"""
+    policy: str = "sample"
+    """sample actions from the policy's softmax, or take the greedy argmax"""
+    seed: int = 0
+    """base seed; trial k of episode e uses (seed, e, k)"""
+
+
 T = TypeVar("T")
 
 

@@ -39,6 +39,8 @@ class Room:
     """furniture bodies and their extra collision shapes"""
     footprints: list[dict[str, Any]] = field(default_factory=list)
     """top-down AABBs of each object (name, xmin, ymin, xmax, ymax) for maps"""
+    landmarks: dict[int, str] = field(default_factory=dict)
+    """visible body id -> name, for furniture and wall panels (what makes two views overlap)"""
 
 
 def resolve_layout(room: str) -> Path:
@@ -153,6 +155,7 @@ class RoomBuilder:
                 u = np.cross([0, 0, 1], inward) * (w / 2)
                 quad = _quad(self.client, face, u.tolist(), [0, 0, height / 2])
                 self._textured(quad, panels[k % len(panels)] if panels else {})
+                room.landmarks[quad] = f"{'SENW'[k // n]}-wall panel {k % n}"
                 room.obstacle_ids.append(body)
                 k += 1
 
@@ -202,6 +205,7 @@ class RoomBuilder:
             # colour would be a blank frame, useless to learn from and flagged by validation
             self._textured(body, {"pattern": "solid", **obj})
         room.obstacle_ids.extend(ids)
+        room.landmarks[body] = obj.get("name", kind)
         lo, hi = p.getAABB(body, physicsClientId=c)
         room.footprints.append({"name": obj.get("name", kind), "xmin": lo[0], "ymin": lo[1],
                                 "xmax": hi[0], "ymax": hi[1]})

@@ -14,7 +14,10 @@ import cv2
 import numpy as np
 
 SIZE = 64
-"""texture side in pixels: TinyRenderer samples nearest texels, so more would only cost memory"""
+"""pattern side in texels (periods are in these units)"""
+UPSAMPLE = 4
+"""texels per pattern cell in the written texture: the grain lives at this finer scale, so even
+a close-up of a box face (whose UVs show only a quarter of the texture) covers several texels"""
 
 
 def _grid(period: int) -> tuple[np.ndarray, np.ndarray]:
@@ -86,10 +89,10 @@ PATTERNS: dict[str, Callable[[float, int, np.random.Generator], np.ndarray]] = {
 
 
 def make_texture(pattern: str, grey: float, period: int, rng: np.random.Generator) -> np.ndarray:
-    """A (SIZE, SIZE, 3) uint8 greyscale texture for ``pattern``."""
+    """A (SIZE * UPSAMPLE, SIZE * UPSAMPLE, 3) uint8 greyscale texture for ``pattern``."""
     if pattern not in PATTERNS:
         raise ValueError(f"unknown texture pattern '{pattern}' (valid: {', '.join(PATTERNS)})")
-    img = PATTERNS[pattern](float(grey), int(period), rng)
+    img = np.kron(PATTERNS[pattern](float(grey), int(period), rng), np.ones((UPSAMPLE,) * 2))
     # texel grain on every pattern: even a close-up of one stripe is never a flat, blank frame
     img = img + rng.normal(0.0, 0.008, img.shape)
     grey8 = (np.clip(img, 0.0, 1.0) * 255).round().astype(np.uint8)

@@ -1,0 +1,58 @@
+"""Propose goal-finding episodes for a room: random free goal poses, and starts 20-40 actions
+away whose view shares no landmark with the goal's. Prints YAML for configs/evaluate/episodes/.
+
+    .venv/bin/python scripts/find_episodes.py --room default --n 4 --seed 0
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+
+import numpy as np
+
+from vaimitate.config import EnvConfig, EvalConfig
+from vaimitate.episodes import Episode, EpisodeError, check_episode
+from vaimitate.sim.world import World
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--room", default="default")
+    ap.add_argument("--n", type=int, default=4)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--min-separation", type=float, default=1.5,
+                    help="metres between the chosen episodes' starts")
+    args = ap.parse_args()
+    cfg = EvalConfig()
+    rng = np.random.default_rng(args.seed)
+    found: list[Episode] = []
+    with World(EnvConfig(room=args.room)) as world:
+        tries = 0
+        while len(found) < args.n and tries < 5000:
+            tries += 1
+            goal = world.random_free_pose(rng)
+            d = rng.uniform(1.0, 2.5)
+            ang = rng.uniform(-math.pi, math.pi)
+            sx, sy = goal[0] + d * math.cos(ang), goal[1] + d * math.sin(ang)
+            # face away from the goal, give or take 60 degrees: the goal is out of view
+            syaw = math.atan2(sy - goal[1], sx - goal[0]) + rng.uniform(-1.0, 1.0)
+            if not world.is_free(sx, sy, syaw):
+                continue
+            if any(math.hypot(sx - e.start[0], sy - e.start[1]) < args.min_separation
+                   for e in found):
+                continue
+            ep = Episode(chr(ord("A") + len(found)), (sx, sy, syaw), goal)
+            try:
+                found.append(check_episode(world, ep, cfg))
+            except EpisodeError:
+                continue
+    print(f"room: {args.room}\nepisodes:")
+    for ep in found:
+        s = [round(ep.start[0], 2), round(ep.start[1], 2), round(math.degrees(ep.start[2]), 1)]
+        g = [round(ep.goal[0], 2), round(ep.goal[1], 2), round(math.degrees(ep.goal[2]), 1)]
+        print(f"  - {{name: {ep.name}, start: {s}, goal: {g}}}  # {ep.path} actions")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,152 @@
+"""Goal-finding evaluation: episodes, the success rule, agents, Table IV, the CLI."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from vaimitate.agents import LearnedAgent, OracleAgent, RandomAgent, StopAtOnce, Stopper
+from vaimitate.cli import app
+from vaimitate.config import EvalConfig
+from vaimitate.episodes import Episode, EpisodeError, check_episode, load_episodes
+from vaimitate.evaluate import Trial, cell, run_trial, table, wilson
+from vaimitate.sim.world import World
+from vaimitate.train import load_system
+
+CFG = EvalConfig()
+runner = CliRunner()
+
+
+@pytest.fixture(scope="module")
+def episodes(world: World) -> list[Episode]:
+    _, eps = load_episodes("default")
+    return [check_episode(world, ep, CFG) for ep in eps]
+
+
+def test_default_episodes_are_valid(episodes: list[Episode]) -> None:
+    assert len(episodes) == 4
+    assert all(CFG.min_path <= ep.path <= CFG.max_path for ep in episodes)
+
+
+def test_oracle_succeeds_on_every_episode(world: World, episodes: list[Episode]) -> None:
+    for e, ep in enumerate(episodes):
+        t = run_trial(world, OracleAgent(world, ep.region(CFG)), ep, e, 0, CFG)
+        assert t.success and t.stopped, (ep.name, t.final_m, t.final_deg)
+        assert t.steps <= CFG.max_path + 5 and t.spl > 0.8
+
+
+def test_agent_that_stops_at_once_fails(world: World, episodes: list[Episode]) -> None:
+    for e, ep in enumerate(episodes):
+        t = run_trial(world, StopAtOnce(), ep, e, 0, CFG)
+        assert t.stopped and not t.success and t.steps == 0 and t.spl == 0
+
+
+def test_episode_checks_reject_bad_episodes(world: World, episodes: list[Episode]) -> None:
+    ep = episodes[0]
+    near = Episode("near", ep.goal, ep.goal)  # already at the goal: 0 actions
+    with pytest.raises(EpisodeError, match="only 0 actions"):
+        check_episode(world, near, CFG)
+    with pytest.raises(EpisodeError, match="not reachable within 10 actions"):
+        check_episode(world, ep, EvalConfig(max_path=10, min_path=5))
+    # a goal 20+ actions away but facing the same landmarks as the start
+    overlap = Episode("same-view", ep.start, ep.start)
+    with pytest.raises(EpisodeError, match="overlap"):
+        check_episode(world, overlap, EvalConfig(min_path=0))
+    inside = Episode("in-pillar", (-1.0, 0.2, 0.0), ep.goal)
+    with pytest.raises(EpisodeError, match="inside an obstacle"):
+        check_episode(world, inside, CFG)
+
+
+def trial(method: str, episode: str, success: bool, steps: int) -> Trial:
+    return Trial(method, episode, 0, [0, 0, 0], success, True, steps, 20, 1.0, 0.1, 5.0, 0)
+
+
+def test_table_renders_the_papers_format() -> None:
+    trials = [trial("Ours-C-N", "A", True, 20), trial("Ours-C-N", "A", True, 30),
+              trial("Ours-C-N", "A", False, 150), trial("Ours-C-N", "B", False, 150),
+              trial("Random", "A", False, 150), trial("Random", "B", False, 150)]
+    assert cell(trials[:3]) == "2/3 (25.0)" and cell(trials[3:4]) == "Fail"
+    md, rows = table(trials, ["A", "B"])
+    assert md.splitlines()[0].startswith("| Method | A | B | Success (95% CI) | SPL")
+    assert "| Ours-C-N | 2/3 (25.0) | Fail | 2/4 [" in md
+    assert "| Random | Fail | Fail | 0/2 [0.00, 0.66]" in md
+    assert rows[0]["successes"] == 2 and rows[0]["spl"] == pytest.approx((1 + 20 / 30) / 4, 1e-3)
+
+
+def test_wilson_interval() -> None:
+    lo, hi = wilson(14, 20)  # the paper's Ours-C-N
+    assert (lo, hi) == pytest.approx((0.481, 0.855), abs=1e-3)
+    assert wilson(0, 20)[0] == 0 and wilson(20, 20)[1] == 1
+
+
+def test_every_agent_runs_a_short_trial(world: World, episodes: list[Episode],
+                                        tiny_checkpoints: dict[str, Path]) -> None:
+    short = EvalConfig(max_steps=6)
+    systems = {k: load_system(p) for k, p in tiny_checkpoints.items()}
+    agents = [RandomAgent(), RandomAgent(Stopper(systems["ours"]))]
+    agents += [LearnedAgent(s, k) for k, s in systems.items()]
+    for agent in agents:
+        t = run_trial(world, agent, episodes[0], 0, 0, short)
+        assert 0 <= t.steps <= 6 and len(t.trajectory) == t.steps + 1
+    # same seed, same trial
+    a = run_trial(world, LearnedAgent(systems["ours"], "x"), episodes[1], 1, 2, short)
+    b = run_trial(world, LearnedAgent(systems["ours"], "x"), episodes[1], 1, 2, short)
+    assert a.trajectory == b.trajectory
+
+
+def test_cli_evaluate_end_to_end(tiny_checkpoints: dict[str, Path], tmp_path: Path) -> None:
+    out = tmp_path / "eval"
+    res = runner.invoke(app, ["evaluate", "--checkpoint", str(tiny_checkpoints["ours"]),
+                              "--checkpoint", str(tiny_checkpoints["zsi"]), "--agent", "random",
+                              "--agent", "ours", "--agent", "zsi", "--trials", "1",
+                              "--set", "max_steps=4", "--out", str(out)])
+    assert res.exit_code == 0, res.output
+    assert "| Method |" in res.output
+    rows = json.loads((out / "summary.json").read_text())["rows"]
+    assert [r["method"] for r in rows] == ["Random", "Ours-C-N", "ZSI"]
+    trials = json.loads((out / "trials.json").read_text())
+    assert len(trials) == 3 * 4 and {"success", "steps", "trajectory", "spl"} <= set(trials[0])
+    assert (out / "trajectories-Ours-C-N.png").exists()
+    assert (out / "similarity-Ours-C-N.png").exists()
+    assert list(out.glob("video-*.gif"))
+
+
+def test_cli_evaluate_bad_input(tiny_checkpoints: dict[str, Path], tmp_path: Path) -> None:
+    def run(*args: str) -> tuple[int, str]:
+        r = runner.invoke(app, ["evaluate", "--out", str(tmp_path / "o"), *args])
+        return r.exit_code, r.output
+
+    code, text = run("--checkpoint", str(tmp_path / "missing.ckpt"))
+    assert code == 2 and "does not exist" in text
+    code, text = run("--agent", "ours", "--runs", str(tmp_path / "no-runs"))
+    assert code == 2 and "no checkpoint found" in text
+    code, text = run("--agent", "zsi", "--checkpoint", str(tiny_checkpoints["ours"]))
+    assert code == 2 and "needs a checkpoint of a `--model zsi` fit" in text
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("room: default\nepisodes:\n  - {name: X, start: [-1.0, 0.2, 0], "
+                   "goal: [0, 0, 0]}\n")
+    code, text = run("--checkpoint", str(tiny_checkpoints["ours"]), "--episodes", str(bad))
+    assert code == 2 and "episode X: start (-1.00, 0.20) is inside an obstacle" in text
+    bad.write_text("room: default\nepisodes:\n  - {name: Y, start: [0, 0], goal: [0, 0, 0]}\n")
+    code, text = run("--checkpoint", str(tiny_checkpoints["ours"]), "--episodes", str(bad))
+    assert code == 2 and "a pose is [x, y, yaw_degrees]" in text
+    bad.write_text("room: attic\nepisodes:\n  - {name: Z, start: [0, 0, 0], goal: [1, 1, 0]}\n")
+    code, text = run("--checkpoint", str(tiny_checkpoints["ours"]), "--episodes", str(bad))
+    assert code == 2 and "episodes are for room 'attic'" in text
+    code, text = run("--agent", "dqn", "--checkpoint", str(tiny_checkpoints["ours"]))
+    assert code == 2 and "unknown agent 'dqn'" in text
+    assert all("Traceback" not in t for t in (text,))
+
+
+def test_start_jitter_is_small_and_seeded(world: World, episodes: list[Episode]) -> None:
+    from vaimitate.evaluate import jittered_start
+
+    ep = episodes[0]
+    a = jittered_start(world, ep, CFG, np.random.default_rng([0, 0, 1]))
+    b = jittered_start(world, ep, CFG, np.random.default_rng([0, 0, 1]))
+    assert a == b and math.hypot(a[0] - ep.start[0], a[1] - ep.start[1]) < 0.3

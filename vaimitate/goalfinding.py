@@ -1,0 +1,138 @@
+"""`vaimitate evaluate`: every method on the same trials, Table IV, JSON and pictures.
+
+All methods run on identical trials: trial k of episode e starts from the same jittered pose
+(seed (seed, e, k)) whatever the method, so differences between rows are differences between
+methods, not between spawn draws.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from vaimitate.agents import Agent, LearnedAgent, RandomAgent, Stopper, method_name
+from vaimitate.config import EvalConfig, to_dict
+from vaimitate.episodes import Episode, EpisodeError, check_episode, load_episodes
+from vaimitate.evaluate import Trial, jittered_start, run_trial, table, trial_dict
+from vaimitate.plots import action_similarity, similarity_figure, trajectory_maps, trial_video
+from vaimitate.sim.camera import to_model_view
+from vaimitate.sim.planner import shortest_path
+from vaimitate.sim.world import World, describe_env, world_from_description
+from vaimitate.system import VARSystem
+from vaimitate.train import FitError, load_system
+
+AGENT_NAMES = ("random", "inverse", "zsi", "ours")
+
+
+def latest_checkpoint(runs: Path = Path("runs")) -> Path:
+    """The last.ckpt of the newest run folder, or a FitError if there is none."""
+    found = sorted(Path(runs).glob("*/checkpoints/last.ckpt"), key=lambda p: p.stat().st_mtime)
+    if not found:
+        raise FitError(f"no checkpoint found under {runs}/ (run `vaimitate fit` or pass "
+                       "--checkpoint)")
+    return found[-1]
+
+
+def build_agents(agents: list[str], checkpoints: list[Path], cfg: EvalConfig
+                 ) -> tuple[list[Agent], list[VARSystem]]:
+    """One agent per checkpoint (its model decides the kind) plus the random baseline."""
+    for a in agents:
+        if a not in AGENT_NAMES:
+            raise ValueError(f"unknown agent '{a}' (valid: {', '.join(AGENT_NAMES)})")
+    systems = [load_system(p) for p in checkpoints]
+    for a in agents:
+        if a != "random" and not any(s.cfg.model == a for s in systems):
+            raise FitError(f"agent '{a}' needs a checkpoint of a `--model {a}` fit "
+                           f"(got {', '.join(s.cfg.model for s in systems) or 'none'})")
+    out: list[Agent] = []
+    if "random" in agents:
+        # the random walker borrows the first checkpoint's stop rule (a fair, learned stop)
+        out.append(RandomAgent(Stopper(systems[0]) if systems else None))
+    for s in systems:
+        if agents and s.cfg.model not in agents:
+            continue
+        out.append(LearnedAgent(s, method_name(s), greedy=cfg.policy == "greedy"))
+    names = [a.name for a in out]
+    for i, a in enumerate(out):  # two checkpoints of one variant: tell the rows apart
+        if names.count(a.name) > 1:
+            a.name = f"{a.name}#{names[:i + 1].count(a.name)}"
+    return out, systems
+
+
+def check_environment(systems: list[VARSystem], room: str) -> dict[str, Any]:
+    """The environment all checkpoints were trained in; it must be the episodes' room."""
+    envs = {json.dumps(s.env, sort_keys=True) for s in systems if s.env}
+    if len(envs) > 1:
+        raise EpisodeError("the checkpoints were trained in different environments")
+    if not envs:
+        from vaimitate.config import EnvConfig
+
+        return describe_env(EnvConfig(room=room))
+    env = json.loads(envs.pop())
+    if env["config"]["room"] != room:
+        raise EpisodeError(f"the episodes are for room '{room}' but the checkpoint was trained "
+                           f"in room '{env['config']['room']}'")
+    return env
+
+
+def evaluate(agents: list[Agent], systems: list[VARSystem], cfg: EvalConfig, out: Path,
+             progress: Callable[[int, int], Any] | None = None, videos: int = 1
+             ) -> dict[str, Any]:
+    """Run every agent on every trial; write table.md, trials.json, summary.json, figures."""
+    room, raw = load_episodes(cfg.episodes)
+    env = check_environment(systems, room)
+    out.mkdir(parents=True, exist_ok=True)
+    start_time = time.perf_counter()
+    with world_from_description(env) as world:
+        episodes = [check_episode(world, ep, cfg) for ep in raw]
+        shortest = _shortest_paths(world, episodes, cfg)
+        if progress:
+            progress(len(agents) * len(episodes) * cfg.trials, 0)
+        trials: list[Trial] = []
+        views: list[np.ndarray] = []
+        for agent in agents:
+            for e, ep in enumerate(episodes):
+                for k in range(cfg.trials):
+                    frames: list[np.ndarray] = []
+                    t = run_trial(world, agent, ep, e, k, cfg, frames,
+                                  shortest=lambda s, e=e, k=k: shortest[(e, k)])
+                    trials.append(t)
+                    views.extend(frames[::5])
+                    if k < videos:
+                        goal = world.camera.render(*ep.goal)
+                        trial_video(frames, goal, out / f"video-{agent.name}-{ep.name}-{k}.gif")
+                    if progress:
+                        progress(0, 1)
+        names = [ep.name for ep in episodes]
+        md, rows = table(trials, names)
+        figures = [str(p) for p in trajectory_maps(env, episodes, trials, out)]
+    grey = to_model_view(np.stack(views)) if views else None
+    for s in systems:
+        if grey is not None and s.cfg.model != "inverse":
+            sim = action_similarity(s, grey)
+            figures.append(str(similarity_figure(sim, f"{method_name(s)}: action similarity",
+                                                 out / f"similarity-{method_name(s)}.png")))
+    summary = {"config": to_dict(cfg), "episodes": [vars(ep) for ep in episodes],
+               "rows": rows, "figures": figures,
+               "seconds": round(time.perf_counter() - start_time, 1)}
+    (out / "table.md").write_text(md + "\n")
+    (out / "trials.json").write_text(json.dumps([trial_dict(t) for t in trials]))
+    (out / "summary.json").write_text(json.dumps(summary, indent=1))
+    return summary
+
+
+def _shortest_paths(world: World, episodes: list[Episode], cfg: EvalConfig
+                    ) -> dict[tuple[int, int], int]:
+    """Shortest path (actions) from each trial's jittered start: shared by all methods."""
+    out = {}
+    for e, ep in enumerate(episodes):
+        for k in range(cfg.trials):
+            start = jittered_start(world, ep, cfg, np.random.default_rng([cfg.seed, e, k]))
+            path = shortest_path(world, start, ep.region(cfg), max_steps=cfg.max_path + 20)
+            out[(e, k)] = len(path) if path is not None else ep.path
+    return out
