@@ -20,7 +20,7 @@ app.add_typer(data_app, name="data")
 
 CONFIGS = Path(__file__).resolve().parents[1] / "configs"
 Overrides = Annotated[list[str] | None, typer.Option(
-    "--set", help="Override a config key: key=value (env keys as env.KEY); repeatable.")]
+    "--set", help="Override a config key: key=value (collect: env keys as env.KEY); repeatable.")]
 
 
 @contextmanager
@@ -185,11 +185,13 @@ def data_render(
 @app.command()
 def fit(
     data: Annotated[Path, typer.Option(help="Dataset folder.")] = Path("data/exploration"),
-    loss: Annotated[str | None, typer.Option(help="regression | triplet | ntuple.")] = None,
-    fusion: Annotated[str | None, typer.Option(help="concat | gated.")] = None,
-    model: Annotated[str | None, typer.Option(help="ours | zsi | inverse.")] = None,
-    max_epochs: Annotated[int | None, typer.Option(help="Training epochs.")] = None,
-    seed: Annotated[int | None, typer.Option(help="Seed of split, windows and weights.")] = None,
+    loss: Annotated[str | None, typer.Option(
+        help="regression | triplet | ntuple [default: ntuple].")] = None,
+    fusion: Annotated[str | None, typer.Option(help="concat | gated [default: concat].")] = None,
+    model: Annotated[str | None, typer.Option(help="ours | zsi | inverse [default: ours].")] = None,
+    max_epochs: Annotated[int | None, typer.Option(help="Training epochs [default: 10].")] = None,
+    seed: Annotated[int | None, typer.Option(
+        help="Seed of split, windows and weights [default: 0].")] = None,
     devices: Annotated[str, typer.Option(help="Devices (auto, or a count: 2 = DDP).")] = "auto",
     resume: Annotated[Path | None, typer.Option(help="Resume from this last.ckpt.")] = None,
     config: Annotated[Path | None, typer.Option(help="YAML (or name in configs/fit/).")] = None,

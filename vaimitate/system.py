@@ -193,6 +193,10 @@ class VARSystem(L.LightningModule):
         # logger sees exactly ``train/loss`` and ``val/loss`` (no ``_step``/``_epoch`` suffixes).
         kw: dict[str, Any] = {"on_step": train, "on_epoch": not train, "batch_size": len(batch.obs)}
         self.log(f"{stage}/loss", out.loss, prog_bar=True, sync_dist=not train, **kw)
+        if train and self.global_step % self.cfg.log_every != 0:
+            # the logger only writes every log_every steps: skipping the metric updates in
+            # between saves ~8 ms of a ~190 ms CPU step (bench/bench_fit.py)
+            return out.loss
         for name, value in out.terms.items():
             self.log(f"{stage}/{name}", value, prog_bar=name in PROG_BAR, sync_dist=not train, **kw)
         metrics = self.train_metrics if train else self.val_metrics

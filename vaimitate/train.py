@@ -18,7 +18,7 @@ from typing import Any
 import lightning as L
 import torch
 import yaml
-from lightning.pytorch.callbacks import ModelCheckpoint
+from lightning.pytorch.callbacks import ModelCheckpoint, TQDMProgressBar
 from lightning.pytorch.loggers import CSVLogger
 
 from vaimitate.config import FitConfig, from_dict, to_dict
@@ -96,16 +96,21 @@ def fit(data: Path, cfg: FitConfig, runs: Path = Path("runs"), devices: int | st
                            monitor="val/loss" if has_val else None, mode="min", save_last=True,
                            enable_version_counter=False)
     multi = devices not in ("auto", 1, "1") and int(devices) > 1
+    callbacks: list[L.Callback] = [ckpt]
+    if progress:  # redraw with the logger's rhythm, not every step
+        callbacks.append(TQDMProgressBar(refresh_rate=cfg.log_every))
     trainer = L.Trainer(
         accelerator=accelerator, devices=devices, strategy="ddp" if multi else "auto",
         max_epochs=cfg.max_epochs, precision=cfg.precision, gradient_clip_val=cfg.grad_clip,
         log_every_n_steps=cfg.log_every, limit_train_batches=cfg.limit_train_batches,
-        reload_dataloaders_every_n_epochs=1, callbacks=[ckpt],
+        reload_dataloaders_every_n_epochs=1, callbacks=callbacks,
         # one CSV per (re)start: logs/version_0/metrics.csv, version_1 after a resume. A single
         # file would be truncated by CSVLogger when a resumed run reopens its folder.
         logger=CSVLogger(run, name="logs"), default_root_dir=run,
         enable_progress_bar=progress, enable_model_summary=False, fast_dev_run=fast_dev_run,
-        num_sanity_val_steps=0, deterministic="warn",
+        # CPU kernels are deterministic as they are; on a GPU ask for deterministic kernels
+        # (index_put/scatter backward use atomics), warning where none exists
+        num_sanity_val_steps=0, deterministic="warn" if torch.cuda.is_available() else False,
         limit_val_batches=1.0 if has_val else 0)
     start = time.perf_counter()
     trainer.fit(model, datamodule=dm, ckpt_path=str(resume) if resume else None)

@@ -13,6 +13,9 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+RENDER_VERSION = 2
+"""bump whenever textures or rendering change: it is part of every dataset's identity, because
+the same layout then gives different frames (v2: 4x finer texel grain)"""
 SIZE = 64
 """pattern side in texels (periods are in these units)"""
 UPSAMPLE = 4

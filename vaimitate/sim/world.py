@@ -13,6 +13,7 @@ from vaimitate.config import ACTION_NAMES, EnvConfig, from_dict, to_dict
 from vaimitate.sim.camera import Camera
 from vaimitate.sim.robot import RADIUS, Robot
 from vaimitate.sim.room import build_room, load_layout
+from vaimitate.sim.textures import RENDER_VERSION
 
 
 class World:
@@ -98,6 +99,7 @@ def describe_env(env: EnvConfig) -> dict:
         "action_names": list(ACTION_NAMES),
         "pybullet_version": version("pybullet"),
         "pybullet_api_version": p.getAPIVersion(),
+        "render_version": RENDER_VERSION,
     }
 
 
