@@ -105,8 +105,9 @@ class FitConfig:
     """share of segments held out for validation (split by segment, deterministic for a seed)"""
     max_epochs: int = 10
     """training epochs"""
-    lr: float = 1e-4
-    """Adam learning rate"""
+    lr: float = 1e-3
+    """Adam learning rate (the paper: 1e-4; measured here, every model then stayed at the class
+    prior for 10 epochs: the siamese inverse leaves its plateau only after ~550 steps at 1e-3)"""
     grad_clip: float = 40.0
     """gradient-norm clip"""
     beta: float = 0.1
