@@ -10,32 +10,32 @@ import torch
 from vaimitate import losses
 
 
-def test_regression_sums_over_features_and_averages_over_batch() -> None:
+def test_regression_averages_over_features_and_batch() -> None:
     pred = torch.tensor([[1.0, 2.0], [0.0, 0.0]])
     target = torch.tensor([[0.0, 0.0], [3.0, 4.0]])
-    # sample 0: 1 + 4 = 5; sample 1: 9 + 16 = 25; mean 15
-    assert losses.regression(pred, target).item() == pytest.approx(15.0)
+    # sample 0: (1 + 4) / 2 = 2.5; sample 1: (9 + 16) / 2 = 12.5; mean 7.5
+    assert losses.regression(pred, target).item() == pytest.approx(7.5)
 
 
 def test_consistency_is_the_same_squared_error() -> None:
     pred = torch.tensor([[0.5, -0.5, 1.0]])
     target = torch.tensor([[0.0, 0.5, 1.0]])
-    assert losses.consistency(pred, target).item() == pytest.approx(0.25 + 1.0)
+    assert losses.consistency(pred, target).item() == pytest.approx((0.25 + 1.0) / 3)
 
 
 def test_triplet_hinge_is_zero_when_the_negative_is_far_enough() -> None:
     pred = torch.tensor([[0.0, 0.0]])
-    target = torch.tensor([[1.0, 0.0]])  # d+ = 1
-    negative = torch.tensor([[0.0, 2.0]])  # d- = 4
+    target = torch.tensor([[1.0, 0.0]])  # d+ = 1 / 2
+    negative = torch.tensor([[0.0, 2.0]])  # d- = 4 / 2
     assert losses.triplet(pred, target, negative, margin=0.5).item() == 0.0
 
 
 def test_triplet_hinge_is_margin_plus_gap_otherwise() -> None:
     pred = torch.tensor([[0.0, 0.0], [0.0, 0.0]])
-    target = torch.tensor([[2.0, 0.0], [1.0, 0.0]])  # d+ = 4, 1
-    negative = torch.tensor([[1.0, 0.0], [0.0, 3.0]])  # d- = 1, 9
-    # sample 0: 0.5 + 4 - 1 = 3.5; sample 1: max(0, 0.5 + 1 - 9) = 0; mean 1.75
-    assert losses.triplet(pred, target, negative, margin=0.5).item() == pytest.approx(1.75)
+    target = torch.tensor([[2.0, 0.0], [1.0, 0.0]])  # d+ = 4 / 2, 1 / 2
+    negative = torch.tensor([[1.0, 0.0], [0.0, 3.0]])  # d- = 1 / 2, 9 / 2
+    # sample 0: 0.5 + 2 - 0.5 = 2; sample 1: max(0, 0.5 + 0.5 - 4.5) = 0; mean 1
+    assert losses.triplet(pred, target, negative, margin=0.5).item() == pytest.approx(1.0)
 
 
 def test_ntuple_by_hand() -> None:

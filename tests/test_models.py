@@ -38,9 +38,10 @@ def random_window(b: int = 2, t: int = 4, seed: int = 0) -> Window:
     return Window(obs, action, prev, obs[:, -1], torch.zeros(b, t + 1, 3))
 
 
-def test_frames_to_float_scales_uint8_and_rejects_floats() -> None:
+def test_frames_to_float_centres_uint8_and_rejects_floats() -> None:
     pixels = torch.tensor([0, 51, 255], dtype=torch.uint8)
-    assert torch.allclose(frames_to_float(pixels), torch.tensor([0.0, 0.2, 1.0]))
+    # (p / 255 - 0.5) / 0.25
+    assert torch.allclose(frames_to_float(pixels), torch.tensor([-2.0, -1.2, 2.0]))
     with pytest.raises(TypeError, match="uint8"):
         frames_to_float(torch.zeros(3))
 

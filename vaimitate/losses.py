@@ -3,6 +3,13 @@
 Shapes: N is any number of samples (the system passes B*T transitions), D the feature size.
 Every function returns a scalar: the mean over N of a per-sample loss. The weights that join the
 terms (β, η, γ_T, γ_N, action_weight) live in ``vaimitate.system``.
+
+Distances are ‖a − b‖² divided by D (a per-feature mean), not summed over D as DESIGN §5 first
+said. Summed, L_FR at initialisation is ~1500 for D = 256 against L_I ≈ 1.2, so even β = 0.1 lets
+the forward term shrink φ towards a constant and the inverse model never leaves the class prior
+(measured: 0.35 inverse accuracy after 1,500 steps for ours and ZSI). Per-feature, the joint
+model passes 0.8 inverse accuracy by step 300, and β keeps the meaning of a share of the loss
+whatever D is.
 """
 
 from __future__ import annotations
@@ -13,8 +20,8 @@ from torch import Tensor
 
 
 def squared_distance(a: Tensor, b: Tensor) -> Tensor:
-    """a, b: (..., D) -> (...): ‖a − b‖² summed over D."""
-    return (a - b).pow(2).sum(dim=-1)
+    """a, b: (..., D) -> (...): ‖a − b‖² / D, the mean squared difference per feature."""
+    return (a - b).pow(2).mean(dim=-1)
 
 
 def regression(pred: Tensor, target: Tensor) -> Tensor:

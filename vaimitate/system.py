@@ -35,6 +35,7 @@ from vaimitate.models import (
     Policy,
     ViewActionNet,
     frames_to_float,
+    init_weights,
 )
 from vaimitate.objective import FORWARD_LOSSES, Terms, weighted_sum
 from vaimitate.threshold import (
@@ -127,6 +128,7 @@ class VARSystem(L.LightningModule):
             self.state_model = variant.build(cfg)
             self.inverse = InverseModel(cfg.dim)
             self.policy = Policy(cfg.dim) if variant.has_policy else None
+            init_weights(self)  # see vaimitate.models.state_net: the default init stalls learning
         self.generator = torch.Generator().manual_seed(cfg.seed)
         # Stop when unit_distance(φ, φ_goal) < stop_threshold; NaN until validation fits it.
         self.register_buffer("stop_threshold", torch.tensor(float("nan")))

@@ -24,6 +24,7 @@ from vaimitate.models.state_net import (
     GatedFusion,
     ViewActionNet,
     frames_to_float,
+    init_weights,
     make_fusion,
 )
 from vaimitate.models.zsi import ConventionalEncoder, ConventionalForward
@@ -41,6 +42,7 @@ __all__ = [
     "Policy",
     "ViewActionNet",
     "frames_to_float",
+    "init_weights",
     "make_fusion",
     "prev_action_one_hot",
 ]
