@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import math
+import subprocess
+import sys
 
 import numpy as np
 import pybullet as p
@@ -123,3 +125,16 @@ def test_dynamic_mode_drives_the_wheels() -> None:
         assert x == pytest.approx(0.10, abs=0.03) and abs(y + 0.5) < 0.02
         w.step(2)
         assert w.pose[2] - yaw == pytest.approx(math.radians(15), abs=math.radians(5))
+
+
+def test_pybullet_banner_is_silenced_on_import_and_connect() -> None:
+    # pybullet prints its build time to C stderr; users should see our output only.
+    code = (
+        "from vaimitate.config import EnvConfig\n"
+        "from vaimitate.sim.world import World\n"
+        "World(EnvConfig()).close()\n"
+        "print('done')\n"
+    )
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert run.stdout == "done\n"
+    assert "build time" not in run.stderr

@@ -106,8 +106,8 @@ class FitConfig:
     max_epochs: int = 10
     """training epochs"""
     lr: float = 1e-3
-    """Adam learning rate (the paper: 1e-4; measured here, every model then stayed at the class
-    prior for 10 epochs: the siamese inverse leaves its plateau only after ~550 steps at 1e-3)"""
+    """Adam learning rate (the paper: 1e-4; with PyTorch's default init every model then stayed at
+    the class prior for 10 epochs; not re-measured since the He init and centred input)"""
     grad_clip: float = 40.0
     """gradient-norm clip"""
     beta: float = 0.1

@@ -1,31 +1,40 @@
 """The simulated world: a TurtleBot 2 in a furnished pybullet room (no torch in here)."""
 
+import contextlib
 import ctypes
 import os
 import sys
+from collections.abc import Iterator
 
 
-def _import_pybullet_quietly() -> None:
-    """pybullet prints its build time to C stdout on import; keep CLI output clean."""
-    if "pybullet" in sys.modules:
-        return
+@contextlib.contextmanager
+def quiet_c_output() -> Iterator[None]:
+    """Send C-level stdout and stderr to /dev/null for the block.
+
+    pybullet prints its build time from C, to stderr, on import and again on ``connect`` (so once
+    per collect worker); users should see our progress bar, not that. C's stdio buffers are
+    flushed into /dev/null before the descriptors come back.
+    """
     sys.stdout.flush()
+    sys.stderr.flush()
     try:
-        saved = os.dup(1)
-    except OSError:  # no real fd 1 (some embedded runners): just import
-        import pybullet  # noqa: F401
+        saved = [os.dup(1), os.dup(2)]
+    except OSError:  # no real descriptors (some embedded runners): leave output alone
+        yield
         return
     devnull = os.open(os.devnull, os.O_WRONLY)
     try:
         os.dup2(devnull, 1)
-        import pybullet  # noqa: F401
-
-        # the banner sits in C's stdio buffer: flush it into /dev/null before fd 1 comes back
+        os.dup2(devnull, 2)
+        yield
         ctypes.CDLL(None).fflush(None)
     finally:
-        os.dup2(saved, 1)
-        os.close(saved)
+        for fd, copy in zip((1, 2), saved, strict=True):
+            os.dup2(copy, fd)
+            os.close(copy)
         os.close(devnull)
 
 
-_import_pybullet_quietly()
+if "pybullet" not in sys.modules:
+    with quiet_c_output():
+        import pybullet  # noqa: F401

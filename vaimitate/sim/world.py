@@ -10,6 +10,7 @@ import numpy as np
 import pybullet as p
 
 from vaimitate.config import ACTION_NAMES, EnvConfig, from_dict, to_dict
+from vaimitate.sim import quiet_c_output
 from vaimitate.sim.camera import Camera
 from vaimitate.sim.robot import RADIUS, Robot
 from vaimitate.sim.room import build_room, load_layout
@@ -24,7 +25,8 @@ class World:
 
     def __init__(self, env: EnvConfig, layout: dict | None = None):
         self.env = env
-        self.client = p.connect(p.DIRECT)
+        with quiet_c_output():  # pybullet prints its banner again on connect
+            self.client = p.connect(p.DIRECT)
         try:
             self.room = build_room(self.client, env.room, layout)
             p.setGravity(0, 0, -9.81, physicsClientId=self.client)  # used in dynamic mode only
