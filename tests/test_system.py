@@ -17,7 +17,12 @@ from torch.utils.data import DataLoader, Dataset
 from vaimitate.config import FitConfig, to_dict
 from vaimitate.data.batch import Window
 from vaimitate.system import FORWARD_LOSSES, MODELS, VARSystem
-from vaimitate.threshold import unit_distance, window_pair_distances, youden_threshold
+from vaimitate.threshold import (
+    far_rate_threshold,
+    unit_distance,
+    window_pair_distances,
+    youden_threshold,
+)
 
 D = 16
 
@@ -101,6 +106,8 @@ def test_unknown_keys_list_the_valid_ones() -> None:
         VARSystem(FitConfig(loss="contrastive"))
     with pytest.raises(ValueError, match="concat, gated"):
         VARSystem(FitConfig(fusion="film"))
+    with pytest.raises(ValueError, match="far-rate, youden"):
+        VARSystem(FitConfig(stop_rule="median"))
 
 
 def test_youden_threshold_separates_hand_made_distances() -> None:
@@ -120,6 +127,24 @@ def test_youden_threshold_keeps_ties_on_one_side() -> None:
     assert found is not None
     # a cut at 0.5 would take one near and two far pairs; below it: J = 0.5 - 0 is best
     assert found.threshold == pytest.approx(0.3)
+
+
+def test_far_rate_threshold_keeps_far_pairs_under_budget() -> None:
+    near = torch.tensor([0.05, 0.10, 0.20, 0.30, 0.55])
+    far = torch.tensor([0.15, 0.40, 0.50, 0.60, 0.70, 0.80, 0.90, 1.0, 1.1, 1.2])
+    # budget 10 %: one far pair (0.15) may fall under; the largest such cut is after 0.30
+    found = far_rate_threshold(near, far, 0.1)
+    assert found is not None
+    assert found.threshold == pytest.approx(0.35)
+    assert (found.near_under, found.far_under) == (pytest.approx(0.8), pytest.approx(0.1))
+    # budget 0: under the first far pair, after 0.10
+    zero = far_rate_threshold(near, far, 0.0)
+    assert zero is not None and zero.threshold == pytest.approx(0.125)
+    assert zero.near_under == pytest.approx(0.4) and zero.far_under == 0.0
+    # a far pair closest of all: the threshold sits under every distance
+    never = far_rate_threshold(torch.tensor([0.5]), torch.tensor([0.1, 0.9]), 0.0)
+    assert never is not None and never.threshold < 0.1 and never.near_under == 0.0
+    assert far_rate_threshold(near, torch.zeros(0)) is None
 
 
 def test_window_pair_distances_use_near_and_far_gaps() -> None:
@@ -252,6 +277,6 @@ def test_threshold_gathers_every_rank_under_ddp(tmp_path: Path) -> None:
     # The weights came back from rank 0; the threshold must use the windows of both ranks.
     phi = system.state_model.phi(system._trunk(RankWindows(12).batch.obs.flatten(0, 1)))
     near, far = window_pair_distances(phi.view(4, 13, -1).detach())
-    expected = youden_threshold(near, far)
+    expected = far_rate_threshold(near, far, system.cfg.stop_far_rate)
     assert expected is not None
     assert system.stop_threshold.item() == pytest.approx(expected.threshold, abs=1e-5)

@@ -124,6 +124,10 @@ class FitConfig:
     """weight of the N-tuple term in L_F (C-N)"""
     detach_target: bool = False
     """stop gradients through the targets phi(s_t+1) (ICM does not)"""
+    stop_rule: str = "far-rate"
+    """how the stop threshold is cut from validation pairs: far-rate or youden (threshold.py)"""
+    stop_far_rate: float = 0.01
+    """far-rate: the share of validation pairs 10+ steps apart allowed under the threshold"""
     seed: int = 0
     """seed for the split, the window order and the weights"""
     num_workers: int = 0

@@ -40,10 +40,10 @@ from vaimitate.models import (
 from vaimitate.objective import FORWARD_LOSSES, Terms, weighted_sum
 from vaimitate.threshold import (
     FAR_MIN_GAP,
+    STOP_RULES,
     gather_1d,
     unit_distance,
     window_pair_distances,
-    youden_threshold,
 )
 
 
@@ -117,6 +117,7 @@ class VARSystem(L.LightningModule):
         _check_key("model", cfg.model, MODELS)
         _check_key("fusion", cfg.fusion, FUSIONS)
         _check_key("loss", cfg.loss, FORWARD_LOSSES)
+        _check_key("stop rule", cfg.stop_rule, STOP_RULES)
         self.save_hyperparameters(
             {"cfg": to_dict(cfg), "env": env, "data_fingerprint": data_fingerprint}
         )
@@ -238,7 +239,8 @@ class VARSystem(L.LightningModule):
         gather = (self.all_gather, self.trainer.world_size, self.device)
         near, far = gather_1d(self._near, *gather), gather_1d(self._far, *gather)
         self._near, self._far = [], []
-        found = youden_threshold(near.cpu(), far.cpu())
+        rule = STOP_RULES[self.cfg.stop_rule]
+        found = rule(near.cpu(), far.cpu(), self.cfg.stop_far_rate)
         if found is None:
             need = FAR_MIN_GAP + 2
             rank_zero_warn(f"no stop threshold fitted: validation windows need {need}+ frames")

@@ -2,8 +2,15 @@
 
 The agent stops when ``unit_distance(φ(current), φ(goal)) < threshold``. The threshold is fitted
 on validation windows: frame pairs one step apart are "near" (the agent should stop), pairs more
-than ``FAR_MIN_GAP`` steps apart are "far" (it should not), and the threshold maximises Youden's
-J = TPR(near) − FPR(far), the shares of near and far pairs under it.
+than ``FAR_MIN_GAP`` steps apart are "far" (it should not). ``STOP_RULES`` names how the cut is
+chosen from them:
+
+- ``far-rate`` (default): the largest threshold with at most ``rate`` of the far pairs under it.
+  The agent tests the rule at every one of up to 150 steps, so what matters is the false-stop
+  rate per step. Youden's cut let 19-29 % of far pairs under it and every Ours agent stopped
+  within a few steps of its spawn point (results in README);
+- ``youden``: maximises Youden's J = TPR(near) − FPR(far), the shares of near and far pairs
+  under it (one decision, not a sequence of them).
 """
 
 from __future__ import annotations
@@ -78,29 +85,58 @@ def gather_1d(
     return torch.cat([everyone[r, : int(n)] for r, n in enumerate(counts)])
 
 
-def youden_threshold(near: Tensor, far: Tensor) -> Calibration | None:
-    """near: (n,), far: (m,) distances -> the threshold maximising TPR − FPR, or None if empty.
-
-    Candidates are the observed distances; the returned threshold is midway between the best
-    candidate and the next larger distance, so "< threshold" counts exactly the pairs at or under
-    the candidate.
-    """
-    if near.numel() == 0 or far.numel() == 0:
-        return None
+def _rates(near: Tensor, far: Tensor) -> tuple[Tensor, Tensor, Tensor, Tensor]:
+    """The observed distances sorted, with the shares of near and far pairs at or under each
+    (TPR, FPR), and which of them are real cuts (the last of a run of equal distances: all of a
+    run fall on one side of any threshold). All (n + m,)."""
     values = torch.cat([near, far]).double()
     is_near = torch.cat([torch.ones_like(near), torch.zeros_like(far)]).double()
     order = torch.argsort(values, stable=True)
     values, is_near = values[order], is_near[order]
     tpr = is_near.cumsum(0) / near.numel()  # share of near pairs <= values[i]
     fpr = (1 - is_near).cumsum(0) / far.numel()
-    # Only the last of a run of equal distances is a real cut: all of them fall on one side.
     last_of_run = torch.ones_like(values, dtype=torch.bool)
     last_of_run[:-1] = values[1:] != values[:-1]
-    j = torch.where(last_of_run, tpr - fpr, torch.full_like(tpr, -torch.inf))
-    best = int(torch.argmax(j))
+    return values, tpr, fpr, last_of_run
+
+
+def _cut(values: Tensor, tpr: Tensor, fpr: Tensor, best: int) -> Calibration:
+    """The threshold midway between candidate ``best`` and the next larger distance, so
+    "< threshold" counts exactly the pairs at or under the candidate."""
     upper = values[best + 1] if best + 1 < values.numel() else values[best] + 1e-6
     return Calibration(
         threshold=float((values[best] + upper) / 2),
         near_under=float(tpr[best]),
         far_under=float(fpr[best]),
     )
+
+
+def youden_threshold(near: Tensor, far: Tensor, rate: float = 0.0) -> Calibration | None:
+    """near: (n,), far: (m,) distances -> the threshold maximising TPR − FPR, or None if empty.
+
+    ``rate`` is unused (the signature is shared with ``far_rate_threshold``).
+    """
+    if near.numel() == 0 or far.numel() == 0:
+        return None
+    values, tpr, fpr, last_of_run = _rates(near, far)
+    j = torch.where(last_of_run, tpr - fpr, torch.full_like(tpr, -torch.inf))
+    return _cut(values, tpr, fpr, int(torch.argmax(j)))
+
+
+def far_rate_threshold(near: Tensor, far: Tensor, rate: float = 0.01) -> Calibration | None:
+    """near: (n,), far: (m,) distances -> the largest threshold with a share of at most ``rate``
+    of the far pairs under it, or None if empty. If even the smallest distance is a far pair
+    over budget, the threshold sits under every distance (the agent never stops)."""
+    if near.numel() == 0 or far.numel() == 0:
+        return None
+    values, tpr, fpr, last_of_run = _rates(near, far)
+    allowed = torch.nonzero(last_of_run & (fpr <= rate + 1e-12)).flatten()
+    if allowed.numel() == 0:
+        return Calibration(threshold=float(values[0]) / 2, near_under=0.0, far_under=0.0)
+    return _cut(values, tpr, fpr, int(allowed[-1]))
+
+
+STOP_RULES: dict[str, Callable[[Tensor, Tensor, float], Calibration | None]] = {
+    "far-rate": far_rate_threshold,
+    "youden": youden_threshold,
+}
