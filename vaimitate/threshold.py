@@ -7,8 +7,8 @@ chosen from them:
 
 - ``far-rate`` (default): the largest threshold with at most ``rate`` of the far pairs under it.
   The agent tests the rule at every one of up to 150 steps, so what matters is the false-stop
-  rate per step. Youden's cut let 19-29 % of far pairs under it and every Ours agent stopped
-  within a few steps of its spawn point (results in README);
+  rate per step. Youden's cut let 27-37 % of far pairs under it for Ours-C-* and those agents
+  stopped within a few steps of their spawn points in all their trials (README);
 - ``youden``: maximises Youden's J = TPR(near) − FPR(far), the shares of near and far pairs
   under it (one decision, not a sequence of them).
 """
