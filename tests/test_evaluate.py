@@ -36,7 +36,7 @@ def test_default_episodes_are_valid(episodes: list[Episode]) -> None:
 def test_oracle_succeeds_on_every_episode(world: World, episodes: list[Episode]) -> None:
     for e, ep in enumerate(episodes):
         t = run_trial(world, OracleAgent(world, ep.region(CFG)), ep, e, 0, CFG)
-        assert t.success and t.stopped, (ep.name, t.final_m, t.final_deg)
+        assert t.success and t.stopped and t.reached, (ep.name, t.final_m, t.final_deg)
         assert t.steps <= CFG.max_path + 5 and t.spl > 0.8
 
 
@@ -44,6 +44,7 @@ def test_agent_that_stops_at_once_fails(world: World, episodes: list[Episode]) -
     for e, ep in enumerate(episodes):
         t = run_trial(world, StopAtOnce(), ep, e, 0, CFG)
         assert t.stopped and not t.success and t.steps == 0 and t.spl == 0
+        assert not t.reached
 
 
 def test_episode_checks_reject_bad_episodes(world: World, episodes: list[Episode]) -> None:
@@ -75,6 +76,7 @@ def test_table_renders_the_papers_format() -> None:
     assert md.splitlines()[0].startswith("| Method | A | B | Success (95% CI) | SPL")
     assert "| Ours-C-N | 2/3 (25.0) | Fail | 2/4 [" in md
     assert "| Random | Fail | Fail | 0/2 [0.00, 0.66]" in md
+    assert md.splitlines()[0].endswith("| Collisions | Stopped | Reached goal |")
     assert rows[0]["successes"] == 2 and rows[0]["spl"] == pytest.approx((1 + 20 / 30) / 4, 1e-3)
 
 

@@ -37,6 +37,9 @@ class Trial:
     final_m: float
     final_deg: float
     collisions: int
+    reached: bool = False
+    """the trajectory entered the goal region at some step, stopped there or not (it tells the
+    policy's share of a failure from the stop rule's)"""
     trajectory: list[list[float]] = field(default_factory=list)
     """(steps + 1, 3) poses"""
 
@@ -69,6 +72,12 @@ def run_trial(world: World, agent: Agent, ep: Episode, index: int, k: int, cfg: 
     world.robot.set_pose(*start)
     agent.reset(goal_view, rng)
     traj = [list(world.pose)]
+
+    def inside(pose: tuple[float, float, float]) -> bool:
+        near = math.hypot(pose[0] - ep.goal[0], pose[1] - ep.goal[1]) <= cfg.success_m
+        return near and abs(math.degrees(wrap(pose[2] - ep.goal[2]))) <= cfg.success_deg
+
+    reached = inside(world.pose)
     collisions, steps, stopped, path_m = 0, 0, False, 0.0
     for _ in range(cfg.max_steps):
         rgb = world.render()
@@ -83,6 +92,7 @@ def run_trial(world: World, agent: Agent, ep: Episode, index: int, k: int, cfg: 
         steps += 1
         path_m += math.hypot(world.pose[0] - before[0], world.pose[1] - before[1])
         traj.append(list(world.pose))
+        reached = reached or inside(world.pose)
     x, y, yaw = world.pose
     final_m = math.hypot(x - ep.goal[0], y - ep.goal[1])
     final_deg = abs(math.degrees(wrap(yaw - ep.goal[2])))
@@ -91,7 +101,8 @@ def run_trial(world: World, agent: Agent, ep: Episode, index: int, k: int, cfg: 
                  stopped=stopped, steps=steps,
                  shortest=shortest(start) if shortest else ep.path, path_m=round(path_m, 3),
                  final_m=round(final_m, 3), final_deg=round(final_deg, 1),
-                 collisions=collisions, trajectory=[[round(v, 4) for v in p] for p in traj])
+                 collisions=collisions, reached=reached,
+                 trajectory=[[round(v, 4) for v in p] for p in traj])
 
 
 def wilson(k: int, n: int, z: float = 1.96) -> tuple[float, float]:
@@ -115,7 +126,8 @@ def cell(trials: list[Trial]) -> str:
 def table(trials: list[Trial], episodes: list[str]) -> tuple[str, list[dict]]:
     """Table IV as markdown, and its rows as dicts (one per method)."""
     methods = list(dict.fromkeys(t.method for t in trials))
-    head = ["Method", *episodes, "Success (95% CI)", "SPL", "Final dist. (m)", "Collisions"]
+    head = ["Method", *episodes, "Success (95% CI)", "SPL", "Final dist. (m)", "Collisions",
+            "Stopped", "Reached goal"]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     rows = []
     for m in methods:
@@ -126,11 +138,13 @@ def table(trials: list[Trial], episodes: list[str]) -> tuple[str, list[dict]]:
                "successes": k, "trials": n, "ci95": [round(lo, 3), round(hi, 3)],
                "spl": round(float(np.mean([t.spl for t in mine])), 3),
                "final_m": round(float(np.mean([t.final_m for t in mine])), 3),
-               "collisions": round(float(np.mean([t.collisions for t in mine])), 2)}
+               "collisions": round(float(np.mean([t.collisions for t in mine])), 2),
+               "stopped": sum(t.stopped for t in mine), "reached": sum(t.reached for t in mine)}
         rows.append(row)
         lines.append("| " + " | ".join([m, *(row[e] for e in episodes),
                                         f"{k}/{n} [{lo:.2f}, {hi:.2f}]", f"{row['spl']:.3f}",
-                                        f"{row['final_m']:.2f}", f"{row['collisions']:.1f}"])
+                                        f"{row['final_m']:.2f}", f"{row['collisions']:.1f}",
+                                        f"{row['stopped']}/{n}", f"{row['reached']}/{n}"])
                      + " |")
     return "\n".join(lines), rows
 
