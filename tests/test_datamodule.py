@@ -89,6 +89,8 @@ def test_bad_datasets_are_clear_errors(tmp_path: Path, tiny_dataset: Path) -> No
         WindowDataModule(tiny_dataset, dataclasses.replace(CFG, window=500))
     with pytest.raises(ValueError, match="unknown in_memory"):
         WindowDataModule(tiny_dataset, dataclasses.replace(CFG, in_memory="sometimes"))
+    with pytest.raises(ValueError, match="unknown goal 'random'"):
+        WindowDataModule(tiny_dataset, dataclasses.replace(CFG, goal="random"))
 
 
 def test_fingerprint_changes_with_the_data(tiny_dataset: Path, dataset_copy: Path) -> None:

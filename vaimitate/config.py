@@ -98,7 +98,7 @@ class FitConfig:
     window: int = 20
     """transitions per training window; the goal is the window's last frame"""
     goal: str = "last"
-    """goal relabelling: last (the window's last frame, as the paper) or random (a later frame)"""
+    """goal relabelling: last (the window's last frame, as the paper); no other strategy yet"""
     batch_size: int = 16
     """windows per batch"""
     val_fraction: float = 0.1

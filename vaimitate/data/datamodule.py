@@ -94,6 +94,8 @@ class WindowDataModule(L.LightningDataModule):
             raise ValueError(f"unknown in_memory '{cfg.in_memory}' (valid: {', '.join(IN_MEMORY)})")
         if cfg.window < 1:
             raise ValueError(f"window must be at least 1, got {cfg.window}")
+        if cfg.goal != "last":
+            raise ValueError(f"unknown goal '{cfg.goal}' (valid: last)")
         self.folder, self.cfg = Path(folder), cfg
         self.cat = load_catalog(self.folder)  # cheap: small arrays only; raises on a bad folder
         spans = segment_spans(self.cat)
