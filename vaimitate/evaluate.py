@@ -72,12 +72,8 @@ def run_trial(world: World, agent: Agent, ep: Episode, index: int, k: int, cfg: 
     world.robot.set_pose(*start)
     agent.reset(goal_view, rng)
     traj = [list(world.pose)]
-
-    def inside(pose: tuple[float, float, float]) -> bool:
-        near = math.hypot(pose[0] - ep.goal[0], pose[1] - ep.goal[1]) <= cfg.success_m
-        return near and abs(math.degrees(wrap(pose[2] - ep.goal[2]))) <= cfg.success_deg
-
-    reached = inside(world.pose)
+    region = ep.region(cfg)
+    reached = region.contains(*world.pose)
     collisions, steps, stopped, path_m = 0, 0, False, 0.0
     for _ in range(cfg.max_steps):
         rgb = world.render()
@@ -92,7 +88,7 @@ def run_trial(world: World, agent: Agent, ep: Episode, index: int, k: int, cfg: 
         steps += 1
         path_m += math.hypot(world.pose[0] - before[0], world.pose[1] - before[1])
         traj.append(list(world.pose))
-        reached = reached or inside(world.pose)
+        reached = reached or region.contains(*world.pose)
     x, y, yaw = world.pose
     final_m = math.hypot(x - ep.goal[0], y - ep.goal[1])
     final_deg = abs(math.degrees(wrap(yaw - ep.goal[2])))
