@@ -7,9 +7,9 @@ terms (β, η, γ_T, γ_N, action_weight) live in ``vaimitate.system``.
 Distances are ‖a − b‖² divided by D (a per-feature mean), not summed over D as DESIGN §5 first
 said. Summed, L_FR at initialisation is ~1500 for D = 256 against L_I ≈ 1.2, so even β = 0.1 lets
 the forward term shrink φ towards a constant and the inverse model never leaves the class prior
-(measured: 0.35 inverse accuracy after 1,500 steps for ours and ZSI). Per-feature, the joint
-model passes 0.8 inverse accuracy by step 300, and β keeps the meaning of a share of the loss
-whatever D is.
+(measured: 0.35 inverse accuracy after 1,500 steps for ours and ZSI). Per-feature, Ours-C-N
+reaches 0.9 training inverse accuracy by step 200, and β keeps the meaning of a share of the
+loss whatever D is.
 """
 
 from __future__ import annotations

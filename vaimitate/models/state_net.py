@@ -16,8 +16,9 @@ Every conv is 3x3, stride 2, pad 1 with an ELU: 42 -> 21 -> 11 -> 6 -> 3, so FC1
 Frames arrive here centred, ``(pixel / 255 − 0.5) / 0.25``; ``frames_to_float`` is the one place
 that converts the stored uint8 pixels (the LightningModule calls it before ``trunk``). With
 ``init_weights`` (He-normal weights, zero biases) this is what lets the siamese inverse model leave
-the class prior within ~100 steps rather than ~950 (PyTorch's default init shrinks the signal by
-~0.6 a layer, so the 4 convs + 2 FCs see almost no difference between consecutive frames).
+the class prior within ~100 steps rather than ~950 (measured on the Inverse baseline; our reading:
+the default init shrinks the signal layer by layer, so the head sees almost no difference
+between consecutive frames).
 """
 
 from __future__ import annotations
