@@ -50,6 +50,8 @@ def test_run_folder_holds_what_evaluation_needs(tiny_dataset: Path, tmp_path: Pa
         system = load_system(run / "checkpoints" / name)
         assert system.data_fingerprint and system.env["config"]["camera"]["width"] == 84
         assert torch.isfinite(system.stop_threshold)
+    last = torch.load(run / "checkpoints" / "last.ckpt", map_location="cpu", weights_only=False)
+    assert last["global_step"] == summary["global_steps"]  # the last epoch, not the best one
     rows = metrics(run)
     assert len(rows) >= 2 and all(float(r["train/loss"]) > 0 for r in rows)
 

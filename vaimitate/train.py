@@ -93,10 +93,14 @@ def fit(data: Path, cfg: FitConfig, runs: Path = Path("runs"), devices: int | st
     model = VARSystem(cfg, env=dm.cat.env, data_fingerprint=dm.cat.fingerprint)
     has_val = cfg.val_fraction > 0
     ckpt = ModelCheckpoint(dirpath=run / "checkpoints", filename="best",
-                           monitor="val/loss" if has_val else None, mode="min", save_last=True,
+                           monitor="val/loss" if has_val else None, mode="min",
                            enable_version_counter=False)
+    # A checkpoint of its own for the last epoch: since Lightning 2.6, save_last=True writes
+    # last.ckpt only when a best checkpoint is written, so it was a copy of best.ckpt.
+    last = ModelCheckpoint(dirpath=run / "checkpoints", filename="last", monitor=None,
+                           save_top_k=1, enable_version_counter=False)
     multi = devices not in ("auto", 1, "1") and int(devices) > 1
-    callbacks: list[L.Callback] = [ckpt]
+    callbacks: list[L.Callback] = [ckpt, last]
     if progress:  # redraw with the logger's rhythm, not every step
         callbacks.append(TQDMProgressBar(refresh_rate=cfg.log_every))
     trainer = L.Trainer(
