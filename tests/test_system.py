@@ -19,8 +19,9 @@ from vaimitate.data.batch import Window
 from vaimitate.system import FORWARD_LOSSES, MODELS, VARSystem
 from vaimitate.threshold import (
     far_rate_threshold,
+    pose_pairs,
+    step_pairs,
     unit_distance,
-    window_pair_distances,
     youden_threshold,
 )
 
@@ -108,6 +109,8 @@ def test_unknown_keys_list_the_valid_ones() -> None:
         VARSystem(FitConfig(fusion="film"))
     with pytest.raises(ValueError, match="far-rate, youden"):
         VARSystem(FitConfig(stop_rule="median"))
+    with pytest.raises(ValueError, match="pose, steps"):
+        VARSystem(FitConfig(stop_pairs="gap"))
 
 
 def test_youden_threshold_separates_hand_made_distances() -> None:
@@ -147,16 +150,36 @@ def test_far_rate_threshold_keeps_far_pairs_under_budget() -> None:
     assert far_rate_threshold(near, torch.zeros(0)) is None
 
 
-def test_window_pair_distances_use_near_and_far_gaps() -> None:
+def test_step_pairs_use_near_and_far_gaps() -> None:
     t1 = 14
     angle = torch.arange(t1, dtype=torch.float32) * 0.1  # features on a circle, 0.1 rad a step
     phi = torch.stack([angle.cos(), angle.sin()], dim=-1)[None].repeat(2, 1, 1) * 5.0
-    near, far = window_pair_distances(phi)
+    near, far = step_pairs(phi, torch.zeros(2, t1, 3))
     assert near.shape == (2 * (t1 - 1),)  # gap 1 only
     assert far.shape == (2 * sum(t1 - k for k in range(11, t1)),)  # gaps 11..13
     assert torch.allclose(near, torch.full_like(near, 2 * math.sin(0.05)), atol=1e-5)
     assert far.min() > 2 * math.sin(0.5)
     assert torch.allclose(unit_distance(phi[0, :1], phi[0, 1:2]), near[:1], atol=1e-5)
+
+
+def test_pose_pairs_label_by_the_success_region_across_windows() -> None:
+    # Two windows of two frames. Window 0: (0, 0, 0°) and (3, 0, 0°); window 1: (0.3, 0, 170°)
+    # and (0.2, 0.2, 30°): the pairs 0-3 (0.28 m, 30°) and, across the yaw wrap, none else.
+    pose = torch.tensor(
+        [[[0.0, 0.0, 0.0], [3.0, 0.0, 0.0]], [[0.3, 0.0, 170.0], [0.2, 0.2, 30.0]]]
+    )
+    pose[..., 2] = torch.deg2rad(pose[..., 2])
+    phi = torch.eye(4).view(2, 2, 4).clone()
+    phi[1, 1] = phi[0, 0] * 3 + phi[0, 1] * 0.1  # frame 3 looks like frame 0
+    near, far = pose_pairs(phi, pose, near_m=0.5, near_deg=45.0)
+    assert near.shape == (1,) and far.shape == (5,)  # 6 pairs of 4 frames
+    assert near[0] == pytest.approx(unit_distance(phi[0, 0], phi[1, 1]).item(), abs=1e-5)
+    assert near[0] < far.min()
+    # headings wrap: 350° and 10° are 20° apart
+    wrap = torch.deg2rad(torch.tensor([[[0.0, 0.0, 350.0], [0.1, 0.0, 10.0]]]))
+    wrap[..., :2] = torch.tensor([[0.0, 0.0], [0.1, 0.0]])
+    near, far = pose_pairs(torch.randn(1, 2, 4), wrap)
+    assert (near.numel(), far.numel()) == (1, 0)
 
 
 def trainer(tmp_path: Path, **kwargs: object) -> L.Trainer:
@@ -276,7 +299,10 @@ def test_threshold_gathers_every_rank_under_ddp(tmp_path: Path) -> None:
         run.fit(system, DataLoader(Windows(2, 12), batch_size=1), DataLoader(RankWindows(12)))
     # The weights came back from rank 0; the threshold must use the windows of both ranks.
     phi = system.state_model.phi(system._trunk(RankWindows(12).batch.obs.flatten(0, 1)))
-    near, far = window_pair_distances(phi.view(4, 13, -1).detach())
+    # batch_size 1: each batch is one window, so its pairs are the window's pairs
+    per_window = [pose_pairs(w[None], p[None]) for w, p in zip(
+        phi.view(4, 13, -1).detach(), RankWindows(12).batch.pose, strict=True)]
+    near, far = (torch.cat(x) for x in zip(*per_window, strict=True))
     expected = far_rate_threshold(near, far, system.cfg.stop_far_rate)
     assert expected is not None
     assert system.stop_threshold.item() == pytest.approx(expected.threshold, abs=1e-5)

@@ -124,10 +124,17 @@ class FitConfig:
     """weight of the N-tuple term in L_F (C-N)"""
     detach_target: bool = False
     """stop gradients through the targets phi(s_t+1) (ICM does not)"""
+    stop_pairs: str = "pose"
+    """how validation frame pairs are labelled near/far for the stop threshold: pose (within
+    stop_m and stop_deg) or steps (1 step apart / 10+ steps apart) (threshold.py)"""
+    stop_m: float = 0.5
+    """pose labels: pairs closer than this are near (keep it evaluate's success_m)"""
+    stop_deg: float = 45.0
+    """pose labels: and whose headings differ by less than this (evaluate's success_deg)"""
     stop_rule: str = "far-rate"
-    """how the stop threshold is cut from validation pairs: far-rate or youden (threshold.py)"""
+    """how the stop threshold is cut from the labelled pairs: far-rate or youden (threshold.py)"""
     stop_far_rate: float = 0.01
-    """far-rate: the share of validation pairs 10+ steps apart allowed under the threshold"""
+    """far-rate: the share of far validation pairs allowed under the threshold"""
     seed: int = 0
     """seed for the split, the window order and the weights"""
     num_workers: int = 0

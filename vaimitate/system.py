@@ -38,13 +38,7 @@ from vaimitate.models import (
     init_weights,
 )
 from vaimitate.objective import FORWARD_LOSSES, Terms, weighted_sum
-from vaimitate.threshold import (
-    FAR_MIN_GAP,
-    STOP_RULES,
-    gather_1d,
-    unit_distance,
-    window_pair_distances,
-)
+from vaimitate.threshold import PAIR_LABELS, STOP_RULES, gather_1d, unit_distance
 
 
 class Variant(NamedTuple):
@@ -118,6 +112,7 @@ class VARSystem(L.LightningModule):
         _check_key("fusion", cfg.fusion, FUSIONS)
         _check_key("loss", cfg.loss, FORWARD_LOSSES)
         _check_key("stop rule", cfg.stop_rule, STOP_RULES)
+        _check_key("stop pairs", cfg.stop_pairs, PAIR_LABELS)
         self.save_hyperparameters(
             {"cfg": to_dict(cfg), "env": env, "data_fingerprint": data_fingerprint}
         )
@@ -211,7 +206,8 @@ class VARSystem(L.LightningModule):
         for name, metric in metrics.items():
             self.log(f"{stage}/{name}", metric, prog_bar=name in PROG_BAR, **kw)
         if not train:
-            near, far = window_pair_distances(out.phi.detach())
+            label = PAIR_LABELS[self.cfg.stop_pairs]
+            near, far = label(out.phi.detach(), batch.pose, self.cfg.stop_m, self.cfg.stop_deg)
             self._near.append(near)
             self._far.append(far)
         return out.loss
@@ -242,8 +238,10 @@ class VARSystem(L.LightningModule):
         rule = STOP_RULES[self.cfg.stop_rule]
         found = rule(near.cpu(), far.cpu(), self.cfg.stop_far_rate)
         if found is None:
-            need = FAR_MIN_GAP + 2
-            rank_zero_warn(f"no stop threshold fitted: validation windows need {need}+ frames")
+            rank_zero_warn(
+                f"no stop threshold fitted: no near or no far validation pairs "
+                f"({near.numel()} near, {far.numel()} far by {self.cfg.stop_pairs})"
+            )
             return
         if not self.trainer.sanity_checking:
             self.stop_threshold.fill_(found.threshold)

@@ -1,14 +1,24 @@
 """The stop threshold (DESIGN §6): when is φ(current) close enough to φ(goal) to stop?
 
 The agent stops when ``unit_distance(φ(current), φ(goal)) < threshold``. The threshold is fitted
-on validation windows: frame pairs one step apart are "near" (the agent should stop), pairs more
-than ``FAR_MIN_GAP`` steps apart are "far" (it should not). ``STOP_RULES`` names how the cut is
-chosen from them:
+on validation frame pairs labelled "near" (the agent should stop) or "far" (it should not).
+``PAIR_LABELS`` names how pairs are labelled:
+
+- ``pose`` (default): every pair of frames in a validation batch, across its windows; near when
+  the two poses are within ``stop_m`` and ``stop_deg`` (the evaluation's success region), far
+  otherwise. This asks the question the agent faces: "am I where the goal view was taken?";
+- ``steps``: within a window, near = 1 step apart, far = more than ``FAR_MIN_GAP`` steps apart.
+  It needs no poses but is a poor label: a blocked move or a no-op repeats a view, so some "far"
+  pairs are the same place, and frames 1 step apart are the easiest near pairs there are. For
+  Ours-C-N its cut (0.016) let 6 % of the within-window pose-near pairs under it, and no agent
+  ever stopped (README).
+
+``STOP_RULES`` names how the cut is chosen from the labelled pairs:
 
 - ``far-rate`` (default): the largest threshold with at most ``rate`` of the far pairs under it.
   The agent tests the rule at every one of up to 150 steps, so what matters is the false-stop
-  rate per step. Youden's cut let 27-37 % of far pairs under it for Ours-C-* and those agents
-  stopped within a few steps of their spawn points in all their trials (README);
+  rate per step. Youden's cut (step labels) let 27-37 % of far pairs under it for Ours-C-* and
+  those agents stopped within a few steps of their spawn points (README);
 - ``youden``: maximises Youden's J = TPR(near) − FPR(far), the shares of near and far pairs
   under it (one decision, not a sequence of them).
 """
@@ -22,6 +32,9 @@ import torch
 import torch.nn.functional as F
 from torch import Tensor
 
+MAX_FAR_PAIRS = 65_536
+"""``pose`` labels keep at most this many far pairs per batch (an even stride over them), so a
+large batch does not hold B²(T+1)² distances; near pairs are few and all kept"""
 NEAR_MAX_GAP = 1
 """near pairs: frames 1..NEAR_MAX_GAP steps apart (gap 0, a frame with itself, tells nothing)"""
 FAR_MIN_GAP = 10
@@ -44,21 +57,54 @@ def unit_distance(a: Tensor, b: Tensor) -> Tensor:
     return (a - b).norm(dim=-1)
 
 
-def window_pair_distances(
-    phi: Tensor, near_max_gap: int = NEAR_MAX_GAP, far_min_gap: int = FAR_MIN_GAP
-) -> tuple[Tensor, Tensor]:
-    """phi: (B, T+1, D) features of each window's frames -> (near (n,), far (m,)) distances.
+def _pair_distances(phi: Tensor) -> Tensor:
+    """phi: (..., N, D) -> (..., N, N) unit distances of every pair."""
+    unit = F.normalize(phi.float(), dim=-1)
+    cos = unit @ unit.transpose(-1, -2)
+    return (2.0 - 2.0 * cos).clamp(min=0).sqrt()  # ‖u − v‖² = 2 − 2 uᵀv for unit vectors
 
-    Pairs never cross windows. A window needs more than ``far_min_gap + 1`` frames for far pairs.
+
+def step_pairs(
+    phi: Tensor, pose: Tensor, near_m: float = 0.0, near_deg: float = 0.0
+) -> tuple[Tensor, Tensor]:
+    """phi: (B, T+1, D), pose: unused -> (near (n,), far (m,)) distances by step gap.
+
+    Near: 1..``NEAR_MAX_GAP`` steps apart, far: more than ``FAR_MIN_GAP``; pairs never cross
+    windows, so a window needs more than ``FAR_MIN_GAP + 1`` frames for far pairs.
     """
-    unit = F.normalize(phi.float(), dim=-1)  # (B, T+1, D)
-    cos = unit @ unit.transpose(1, 2)  # (B, T+1, T+1)
-    dist = (2.0 - 2.0 * cos).clamp(min=0).sqrt()  # ‖u − v‖² = 2 − 2 uᵀv for unit vectors
+    dist = _pair_distances(phi)  # (B, T+1, T+1)
     steps = torch.arange(phi.shape[1], device=phi.device)
     gap = steps[None, :] - steps[:, None]  # (T+1, T+1), j − i; upper triangle counts each pair once
-    near = (gap >= 1) & (gap <= near_max_gap)
-    far = gap > far_min_gap
+    near = (gap >= 1) & (gap <= NEAR_MAX_GAP)
+    far = gap > FAR_MIN_GAP
     return dist[:, near].flatten(), dist[:, far].flatten()
+
+
+def pose_pairs(
+    phi: Tensor, pose: Tensor, near_m: float = 0.5, near_deg: float = 45.0
+) -> tuple[Tensor, Tensor]:
+    """phi: (B, T+1, D), pose: (B, T+1, 3) x, y, yaw -> (near (n,), far (m,)) distances.
+
+    Every pair of the batch's B(T+1) frames, across windows: near when the positions are less
+    than ``near_m`` apart and the headings less than ``near_deg``, far otherwise.
+    """
+    phi, pose = phi.flatten(0, 1), pose.flatten(0, 1).to(phi.device).float()  # (N, D), (N, 3)
+    i, j = torch.triu_indices(len(phi), len(phi), 1, device=phi.device)  # each pair once
+    dist = _pair_distances(phi)[i, j]
+    apart_m = (pose[i, :2] - pose[j, :2]).norm(dim=-1)
+    turn = pose[i, 2] - pose[j, 2]
+    apart_deg = torch.rad2deg(torch.atan2(turn.sin(), turn.cos()).abs())  # wrapped to [0, 180]
+    is_near = (apart_m < near_m) & (apart_deg < near_deg)
+    far = dist[~is_near]
+    stride = max(1, -(-far.numel() // MAX_FAR_PAIRS))  # ceil; 1 for the default 16 x 21 frames
+    return dist[is_near], far[::stride]
+
+
+PAIR_LABELS: dict[str, Callable[[Tensor, Tensor, float, float], tuple[Tensor, Tensor]]] = {
+    "pose": pose_pairs,
+    "steps": step_pairs,
+}
+"""fit's ``stop_pairs``: how validation frame pairs are labelled near and far"""
 
 
 def gather_1d(

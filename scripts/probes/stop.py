@@ -1,10 +1,12 @@
-"""How well does φ tell "at the goal" from "elsewhere"? Stop thresholds with pairs labelled by pose.
+"""How well does φ tell "at the goal" from "elsewhere", and does it know how far away it is?
 
     python scripts/probes/stop.py runs/ours-c-n/checkpoints/last.ckpt
 
-All frame pairs of each validation window; near = within 0.5 m and 45° (the success region),
-far = outside. Prints the checkpoint's stored threshold against those labels, then for a few
-far-pair budgets the threshold and the share of near pairs under it.
+Every pair of frames in each validation batch (across its windows), labelled by pose as fit
+labels them (``stop_pairs: pose``: near = within 0.5 m and 45°, far = otherwise). Prints the
+checkpoint's stored threshold against those labels, the threshold and the share of near pairs
+under it for a few far-pair budgets, then the mean unit distance of pairs with headings within
+45° by how far apart they are (a place metric would grow with the metres).
 """
 
 from __future__ import annotations
@@ -15,9 +17,9 @@ from pathlib import Path
 
 import numpy as np
 import torch
+import torch.nn.functional as F
 
 from vaimitate.data.datamodule import WindowDataModule
-from vaimitate.threshold import unit_distance
 from vaimitate.train import load_system
 
 
@@ -29,23 +31,35 @@ def main() -> None:
     system = load_system(args.checkpoint)
     dm = WindowDataModule(args.data, system.cfg)
     dm.setup("fit")
-    dist, near = [], []
+    dist, metres, degrees = [], [], []
     with torch.no_grad():
         for b in dm.val_dataloader():
-            phi = system.encode(b.obs.flatten(0, 1)).unflatten(0, b.obs.shape[:2])  # (B, T+1, D)
-            i, j = torch.triu_indices(phi.shape[1], phi.shape[1], 1)
-            dist.append(unit_distance(phi[:, i], phi[:, j]).flatten())
-            gap_m = (b.pose[:, i, :2] - b.pose[:, j, :2]).norm(dim=-1)
-            turn = (b.pose[:, i, 2] - b.pose[:, j, 2] + math.pi) % (2 * math.pi) - math.pi
-            near.append(((gap_m < 0.5) & (turn.abs() < math.radians(45))).flatten())
-    d, is_near = torch.cat(dist).numpy(), torch.cat(near).numpy()
+            unit = F.normalize(system.encode(b.obs.flatten(0, 1)).float(), dim=-1)  # (N, D)
+            pose = b.pose.flatten(0, 1)
+            i, j = torch.triu_indices(len(pose), len(pose), 1)
+            dist.append((unit[i] - unit[j]).norm(dim=-1))
+            metres.append((pose[i, :2] - pose[j, :2]).norm(dim=-1))
+            turn = pose[i, 2] - pose[j, 2]
+            degrees.append(torch.rad2deg(torch.atan2(turn.sin(), turn.cos()).abs()))
+    d, m, deg = (torch.cat(x).numpy() for x in (dist, metres, degrees))
+    near = (m < system.cfg.stop_m) & (deg < system.cfg.stop_deg)
     thr = float(system.stop_threshold)
-    print(f"{len(d)} pairs, {is_near.mean():.3f} near by pose")
-    print(f"stored threshold {thr:.4f}: near under {np.mean(d[is_near] < thr):.3f}, "
-          f"far under {np.mean(d[~is_near] < thr):.3f}")
+    print(f"{len(d)} pairs, {near.mean():.3f} near by pose")
+    print(
+        f"stored threshold {thr:.4f} ({system.cfg.stop_pairs} pairs): "
+        f"near under {np.mean(d[near] < thr):.3f}, far under {np.mean(d[~near] < thr):.3f}"
+    )
     for rate in (0.001, 0.005, 0.01, 0.02, 0.05):
-        cut = float(np.quantile(d[~is_near], rate))
-        print(f"far budget {rate}: threshold {cut:.3f}, near under {np.mean(d[is_near] < cut):.3f}")
+        cut = float(np.quantile(d[~near], rate))
+        print(f"far budget {rate}: threshold {cut:.3f}, near under {np.mean(d[near] < cut):.3f}")
+    print("headings within 45°, by distance apart: pairs, mean and 10th percentile unit distance")
+    for lo, hi in ((0, 0.5), (0.5, 1), (1, 2), (2, 3), (3, 5), (5, math.inf)):
+        band = (m >= lo) & (m < hi) & (deg < 45)
+        if band.any():
+            print(
+                f"  {lo}-{hi} m: {band.sum():7d}  {d[band].mean():.3f}  "
+                f"{np.quantile(d[band], 0.1):.3f}"
+            )
 
 
 if __name__ == "__main__":
