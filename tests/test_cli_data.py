@@ -15,7 +15,7 @@ import pytest
 from typer.testing import CliRunner
 
 from vaimitate.cli import app
-from vaimitate.config import CollectConfig, EnvConfig
+from vaimitate.config import CollectConfig, EnvConfig, EvalConfig, FitConfig
 from vaimitate.data import schema
 from vaimitate.data.collect import collect
 
@@ -106,3 +106,20 @@ def test_sigkill_mid_collect_then_resume_equals_uninterrupted(tmp_path: Path) ->
     for name in schema.FIELDS:
         np.testing.assert_array_equal(a[name], b[name])
     assert not list(out.glob("*.tmp-*"))
+
+
+@pytest.mark.parametrize(
+    ("command", "shown"),
+    [
+        (["collect"], [CollectConfig.steps, CollectConfig.seed]),
+        (["fit"], [FitConfig.loss, FitConfig.fusion, FitConfig.model, FitConfig.max_epochs]),
+        (["evaluate"], [EvalConfig.trials, "results/eval-TIME"]),
+    ],
+)
+def test_help_shows_the_config_defaults(command: list[str], shown: list[object]) -> None:
+    # Rich reads "[default: 5]" as a markup tag and drops it, so the help says "(default: 5)".
+    result = runner.invoke(app, [*command, "--help"], env={"COLUMNS": "200"})
+    assert result.exit_code == 0
+    text = " ".join(result.output.split())
+    for value in shown:
+        assert f"(default: {value})" in text, value

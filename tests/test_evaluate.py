@@ -111,11 +111,27 @@ def test_cli_evaluate_end_to_end(tiny_checkpoints: dict[str, Path], tmp_path: Pa
     assert "| Method |" in res.output
     rows = json.loads((out / "summary.json").read_text())["rows"]
     assert [r["method"] for r in rows] == ["Random", "Ours-C-N", "ZSI"]
+    # the random walker borrows the first checkpoint's stop rule
+    assert rows[0]["stop_threshold"] == rows[1]["stop_threshold"] is not None
     trials = json.loads((out / "trials.json").read_text())
     assert len(trials) == 3 * 4 and {"success", "steps", "trajectory", "spl"} <= set(trials[0])
     assert (out / "trajectories-Ours-C-N.png").exists()
     assert (out / "similarity-Ours-C-N.png").exists()
     assert list(out.glob("video-*.gif"))
+
+
+def test_cli_stop_threshold_override(tiny_checkpoints: dict[str, Path], tmp_path: Path) -> None:
+    # Every unit distance is under 2: with that threshold each agent stops at its first view.
+    out = tmp_path / "eval"
+    res = runner.invoke(app, ["evaluate", "--checkpoint", str(tiny_checkpoints["ours"]),
+                              "--trials", "1", "--set", "stop_threshold=2", "--videos", "0",
+                              "--out", str(out)])
+    assert res.exit_code == 0, res.output
+    trials = json.loads((out / "trials.json").read_text())
+    assert trials and all(t["stopped"] and t["steps"] == 0 for t in trials)
+    res = runner.invoke(app, ["evaluate", "--checkpoint", str(tiny_checkpoints["ours"]),
+                              "--set", "stop_threshold=3", "--out", str(out)])
+    assert res.exit_code == 2 and "stop_threshold must be a unit distance in (0, 2]" in res.output
 
 
 def test_cli_evaluate_bad_input(tiny_checkpoints: dict[str, Path], tmp_path: Path) -> None:

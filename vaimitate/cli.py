@@ -88,10 +88,10 @@ def _progress(description: str, unit: str = "steps") -> tuple[Any, Any]:
 @app.command()
 def collect(
     steps: Annotated[int | None, typer.Option(
-        help="Target total of stored transitions [default: 70000].")] = None,
+        help="Target total of stored transitions (default: 70000).")] = None,
     out: Annotated[Path, typer.Option(help="Dataset folder.")] = Path("data/exploration"),
     workers: Annotated[int, typer.Option(help="Worker processes (default: CPU cores).")] = 0,
-    seed: Annotated[int | None, typer.Option(help="Base seed of the dataset [default: 0].")] = None,
+    seed: Annotated[int | None, typer.Option(help="Base seed of the dataset (default: 0).")] = None,
     config: Annotated[Path | None, typer.Option(help="YAML (or name in configs/collect/).")] = None,
     env_config: Annotated[Path | None, typer.Option(
         "--env", help="Environment YAML (or name in configs/env/).")] = None,
@@ -186,12 +186,12 @@ def data_render(
 def fit(
     data: Annotated[Path, typer.Option(help="Dataset folder.")] = Path("data/exploration"),
     loss: Annotated[str | None, typer.Option(
-        help="regression | triplet | ntuple [default: ntuple].")] = None,
-    fusion: Annotated[str | None, typer.Option(help="concat | gated [default: concat].")] = None,
-    model: Annotated[str | None, typer.Option(help="ours | zsi | inverse [default: ours].")] = None,
-    max_epochs: Annotated[int | None, typer.Option(help="Training epochs [default: 10].")] = None,
+        help="regression | triplet | ntuple (default: ntuple).")] = None,
+    fusion: Annotated[str | None, typer.Option(help="concat | gated (default: concat).")] = None,
+    model: Annotated[str | None, typer.Option(help="ours | zsi | inverse (default: ours).")] = None,
+    max_epochs: Annotated[int | None, typer.Option(help="Training epochs (default: 10).")] = None,
     seed: Annotated[int | None, typer.Option(
-        help="Seed of split, windows and weights [default: 0].")] = None,
+        help="Seed of split, windows and weights (default: 0).")] = None,
     devices: Annotated[str, typer.Option(help="Devices (auto, or a count: 2 = DDP).")] = "auto",
     resume: Annotated[Path | None, typer.Option(help="Resume from this last.ckpt.")] = None,
     config: Annotated[Path | None, typer.Option(help="YAML (or name in configs/fit/).")] = None,
@@ -221,7 +221,7 @@ def fit(
 
 @app.command()
 def evaluate(
-    trials: Annotated[int | None, typer.Option(help="Trials per spawn point [default: 5].")]
+    trials: Annotated[int | None, typer.Option(help="Trials per spawn point (default: 5).")]
     = None,
     checkpoint: Annotated[list[Path] | None, typer.Option(
         help="A fit checkpoint (repeatable; default: the latest run's last.ckpt).")] = None,
@@ -230,7 +230,7 @@ def evaluate(
     = None,
     episodes: Annotated[str | None, typer.Option(
         help="Episodes YAML (or name in configs/evaluate/episodes/).")] = None,
-    out: Annotated[Path | None, typer.Option(help="Output folder [default: results/eval-TIME].")]
+    out: Annotated[Path | None, typer.Option(help="Output folder (default: results/eval-TIME).")]
     = None,
     config: Annotated[Path | None, typer.Option(help="YAML (or name in configs/evaluate/).")]
     = None,

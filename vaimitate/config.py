@@ -173,6 +173,9 @@ class EvalConfig:
     """half-width of the uniform start heading jitter of a trial"""
     policy: str = "sample"
     """sample actions from the policy's softmax, or take the greedy argmax"""
+    stop_threshold: float | None = None
+    """stop threshold for every agent (a unit distance in (0, 2]); None keeps each checkpoint's
+    calibrated one (for threshold sweeps: ``--set stop_threshold=0.7``)"""
     seed: int = 0
     """base seed; trial k of episode e uses (seed, e, k)"""
 

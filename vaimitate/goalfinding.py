@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from vaimitate.agents import Agent, LearnedAgent, RandomAgent, Stopper, method_name
-from vaimitate.config import EvalConfig, to_dict
+from vaimitate.config import ConfigError, EvalConfig, to_dict
 from vaimitate.episodes import Episode, EpisodeError, check_episode, load_episodes
 from vaimitate.evaluate import Trial, jittered_start, run_trial, table, trial_dict
 from vaimitate.plots import action_similarity, similarity_figure, trajectory_maps, trial_video
@@ -45,6 +45,12 @@ def build_agents(agents: list[str], checkpoints: list[Path], cfg: EvalConfig
         if a not in AGENT_NAMES:
             raise ValueError(f"unknown agent '{a}' (valid: {', '.join(AGENT_NAMES)})")
     systems = [load_system(p) for p in checkpoints]
+    if cfg.stop_threshold is not None:
+        if not isinstance(cfg.stop_threshold, (int, float)) or not 0 < cfg.stop_threshold <= 2:
+            raise ConfigError(f"stop_threshold must be a unit distance in (0, 2], "
+                              f"got {cfg.stop_threshold!r}")
+        for s in systems:
+            s.stop_threshold.fill_(float(cfg.stop_threshold))
     for a in agents:
         if a != "random" and not any(s.cfg.model == a for s in systems):
             raise FitError(f"agent '{a}' needs a checkpoint of a `--model {a}` fit "
@@ -110,6 +116,10 @@ def evaluate(agents: list[Agent], systems: list[VARSystem], cfg: EvalConfig, out
                         progress(0, 1)
         names = [ep.name for ep in episodes]
         md, rows = table(trials, names)
+        for row, agent in zip(rows, agents, strict=True):  # one row per agent, in order
+            stopper = getattr(agent, "stopper", None)
+            row["stop_threshold"] = (round(float(stopper.system.stop_threshold), 4)
+                                     if stopper else None)
         figures = [str(p) for p in trajectory_maps(env, episodes, trials, out)]
     grey = to_model_view(np.stack(views)) if views else None
     for s in systems:
