@@ -226,7 +226,8 @@ def evaluate(
     checkpoint: Annotated[list[Path] | None, typer.Option(
         help="A fit checkpoint (repeatable; default: the latest run's last.ckpt).")] = None,
     agent: Annotated[list[str] | None, typer.Option(
-        help="random | inverse | zsi | ours (repeatable; default: the checkpoints' models).")]
+        help="random | inverse | zsi | ours | memory (repeatable; default: the checkpoints' "
+             "models; memory: each checkpoint's features planning on its exploration data).")]
     = None,
     episodes: Annotated[str | None, typer.Option(
         help="Episodes YAML (or name in configs/evaluate/episodes/).")] = None,

@@ -150,6 +150,28 @@ class FitConfig:
 
 
 @dataclass(frozen=True)
+class MemoryConfig:
+    """The `memory` agent (memory_agent.py; not in the paper)."""
+
+    data: str = ""
+    """exploration dataset it remembers ("" = the one the checkpoint was fit on)"""
+    neighbours: int = 5
+    """loop closures join frames that are mutual k nearest neighbours ..."""
+    closure_dist: float = 0.5
+    """... with a unit feature distance under this"""
+    closure_cost: float = 20.0
+    """path cost of a loop closure (an action costs 1)"""
+    goal_frames: int = 3
+    """the goal is its k nearest memory frames"""
+    localise: int = 3
+    """a view is localised on the cheapest-to-goal of its k nearest frames"""
+    replay: int = 5
+    """recorded actions of a plan replayed before localising again"""
+    track: int = 200
+    """keep the node a plan arrived at while it is among the view's k nearest frames"""
+
+
+@dataclass(frozen=True)
 class EvalConfig:
     episodes: str = "default"
     """episodes file: a name under configs/evaluate/episodes/ or a path to a YAML file"""
@@ -178,6 +200,8 @@ class EvalConfig:
     calibrated one (for threshold sweeps: ``--set stop_threshold=0.7``)"""
     seed: int = 0
     """base seed; trial k of episode e uses (seed, e, k)"""
+    memory: MemoryConfig = field(default_factory=MemoryConfig)
+    """the `memory` agent"""
 
 
 T = TypeVar("T")

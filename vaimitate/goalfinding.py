@@ -19,6 +19,12 @@ from vaimitate.agents import Agent, LearnedAgent, RandomAgent, Stopper, method_n
 from vaimitate.config import ConfigError, EvalConfig, to_dict
 from vaimitate.episodes import Episode, EpisodeError, check_episode, load_episodes
 from vaimitate.evaluate import Trial, jittered_start, run_trial, table, trial_dict
+from vaimitate.memory_agent import (
+    MemoryAgent,
+    build_memory,
+    check_memory_config,
+    memory_folder,
+)
 from vaimitate.plots import action_similarity, similarity_figure, trajectory_maps, trial_video
 from vaimitate.sim.camera import to_model_view
 from vaimitate.sim.planner import shortest_path
@@ -26,7 +32,7 @@ from vaimitate.sim.world import World, describe_env, world_from_description
 from vaimitate.system import VARSystem
 from vaimitate.train import FitError, load_system
 
-AGENT_NAMES = ("random", "inverse", "zsi", "ours")
+AGENT_NAMES = ("random", "inverse", "zsi", "ours", "memory")
 
 
 def latest_checkpoint(runs: Path = Path("runs")) -> Path:
@@ -51,8 +57,10 @@ def build_agents(agents: list[str], checkpoints: list[Path], cfg: EvalConfig
                               f"got {cfg.stop_threshold!r}")
         for s in systems:
             s.stop_threshold.fill_(float(cfg.stop_threshold))
+    if "memory" in agents and not systems:
+        raise FitError("agent 'memory' needs a checkpoint (its features and fit data)")
     for a in agents:
-        if a != "random" and not any(s.cfg.model == a for s in systems):
+        if a not in ("random", "memory") and not any(s.cfg.model == a for s in systems):
             raise FitError(f"agent '{a}' needs a checkpoint of a `--model {a}` fit "
                            f"(got {', '.join(s.cfg.model for s in systems) or 'none'})")
     out: list[Agent] = []
@@ -63,6 +71,11 @@ def build_agents(agents: list[str], checkpoints: list[Path], cfg: EvalConfig
         if agents and s.cfg.model not in agents:
             continue
         out.append(LearnedAgent(s, method_name(s), greedy=cfg.policy == "greedy"))
+    if "memory" in agents:
+        check_memory_config(cfg.memory)
+        for s, path in zip(systems, checkpoints, strict=True):
+            folder = memory_folder(path, cfg.memory)
+            out.append(MemoryAgent(s, build_memory(s, folder, cfg.memory), cfg.memory))
     names = [a.name for a in out]
     for i, a in enumerate(out):  # two checkpoints of one variant: tell the rows apart
         if names.count(a.name) > 1:

@@ -1,0 +1,146 @@
+"""A topological memory of the exploration data, for the `memory` agent (not in the paper).
+
+The paper's agent carries nothing but its policy. This one also keeps the exploration frames
+it was trained on, as a graph in the style of SPTM (Savinov et al., 2018), and plans on it.
+Everything it uses is learned or recorded; no pose is ever read:
+
+- nodes: the F frames of a dataset, each as its unit feature φ(s)/‖φ(s)‖ from a checkpoint;
+- action edges: frame i -> i+1 with the recorded action a_i (turns are also reversible, so
+  i+1 -> i with the opposite turn); a no-op is a "same place" edge;
+- loop closures: "same place" edges between frames of different moments that are mutual
+  k-nearest neighbours in feature space and closer than ``closure_dist`` (``MemoryConfig``).
+
+``cost_to`` gives every node's path cost to the goal's nearest frames (Dijkstra backwards from
+them); the agent localises a view among its nearest frames and replays the first recorded
+actions of a cheapest path from there (``plan``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+from scipy import sparse
+from scipy.sparse import csgraph
+
+from vaimitate.config import NOOP
+
+SAME_PLACE = -1
+"""edge label of a loop closure or a no-op: no action to replay"""
+REVERSE_TURN = (1, 2)
+"""turn_right and turn_left undo each other"""
+
+
+def unit_features(system: torch.nn.Module, frames: np.ndarray, batch: int = 2048) -> np.ndarray:
+    """frames: (F, 42, 42) uint8 -> (F, D) float32 unit features of ``system.encode``."""
+    out = []
+    for lo in range(0, len(frames), batch):
+        obs = torch.from_numpy(np.ascontiguousarray(frames[lo: lo + batch]))[:, None]
+        out.append(F.normalize(system.encode(obs).float(), dim=-1).cpu().numpy())
+    return np.concatenate(out) if out else np.zeros((0, 1), np.float32)
+
+
+def mutual_neighbours(
+    feats: np.ndarray, segment: np.ndarray, k: int, max_dist: float, min_gap: int,
+    chunk: int = 512,
+) -> np.ndarray:
+    """feats: (F, D) unit, segment: (F,) -> (E, 2) pairs i < j that are each other's k nearest
+    (excluding frames of the same segment fewer than ``min_gap`` apart) with unit distance
+    under ``max_dist``."""
+    x = torch.from_numpy(feats)
+    n = len(x)
+    k = min(k, n - 1)
+    if k < 1:
+        return np.zeros((0, 2), np.int64)
+    seg = torch.from_numpy(segment)
+    idx = torch.arange(n)
+    knn = torch.empty(n, k, dtype=torch.int64)
+    kdist = torch.empty(n, k)
+    for lo in range(0, n, chunk):
+        rows = idx[lo: lo + chunk]
+        cos = x[rows] @ x.T  # (c, F)
+        same_seg = seg[rows, None] == seg[None]
+        # a frame's own neighbours in time (and itself) say nothing about loops
+        cos[same_seg & ((rows[:, None] - idx[None]).abs() < min_gap)] = -2.0
+        top = cos.topk(k, dim=1)
+        knn[lo: lo + chunk] = top.indices
+        kdist[lo: lo + chunk] = (2 - 2 * top.values).clamp(min=0).sqrt()
+    i = idx[:, None].expand(-1, k).flatten()
+    j = knn.flatten()
+    close = kdist.flatten() < max_dist
+    back = (knn[j] == i[:, None]).any(dim=1)  # i is among j's nearest too
+    keep = close & back & (i < j)
+    return torch.stack([i[keep], j[keep]], dim=1).numpy()
+
+
+@dataclass
+class TopoMemory:
+    """The graph as a sparse (F, F) matrix of edge costs, and each edge's action."""
+
+    feats: np.ndarray
+    """(F, D) unit features"""
+    cost: sparse.csr_matrix
+    """(F, F): cost[i, j] of the edge i -> j (1 for an action, ``closure_cost`` for a closure)"""
+    action: sparse.csr_matrix
+    """(F, F): action + 1 along each edge (0 = a same-place edge; sparse zeros are implicit)"""
+    closures: int
+    """how many loop-closure pairs"""
+
+    @classmethod
+    def build(cls, feats: np.ndarray, action: np.ndarray, pairs: np.ndarray,
+              closure_cost: float = 20.0) -> TopoMemory:
+        """feats: (F, D) unit, action: (F,) int with -1 at segment ends, pairs: (E, 2) loop
+        closures (``mutual_neighbours``).
+
+        A closure costs more than an action because "the same place" is approximate (median
+        0.14 m, but a tenth of them are 0.4 m or more apart for Ours-C-N): at cost 1 the planner
+        chains closures and skips the real moves; at 4 it still oscillated between two plans."""
+        n = len(feats)
+        step = np.flatnonzero(action >= 0)
+        moves = np.where(action[step] == NOOP, SAME_PLACE, action[step])
+        turns = step[np.isin(action[step], list(REVERSE_TURN))]
+        back = np.where(action[turns] == 1, 2, 1)
+        src = np.concatenate([step, turns + 1, pairs[:, 0], pairs[:, 1]])
+        dst = np.concatenate([step + 1, turns, pairs[:, 1], pairs[:, 0]])
+        label = np.concatenate([moves, back, np.full(2 * len(pairs), SAME_PLACE)])
+        weight = np.where(label == SAME_PLACE, closure_cost, 1.0)
+        weight[: len(step)][moves == SAME_PLACE] = 1.0  # a recorded no-op is exact
+        # duplicates (a closure along an action edge) keep the cheapest; csr would sum them
+        order = np.lexsort((weight, dst, src))
+        src, dst, label, weight = src[order], dst[order], label[order], weight[order]
+        first = np.r_[True, (np.diff(src) != 0) | (np.diff(dst) != 0)]
+        src, dst, label, weight = src[first], dst[first], label[first], weight[first]
+        cost = sparse.csr_matrix((weight, (src, dst)), shape=(n, n))
+        act = sparse.csr_matrix((label + 1, (src, dst)), shape=(n, n))
+        return cls(feats, cost, act, len(pairs))
+
+    def nearest(self, unit: np.ndarray, k: int) -> np.ndarray:
+        """unit: (D,) -> (k,) indices of the nearest frames, nearest first."""
+        sim = self.feats @ unit
+        top = np.argpartition(-sim, k)[:k] if k < len(sim) else np.arange(len(sim))
+        return top[np.argsort(-sim[top])]
+
+    def cost_to(self, goals: np.ndarray) -> np.ndarray:
+        """goals: (g,) node indices -> (F,) cheapest path cost from each node to any goal
+        (inf where there is none): Dijkstra from the goals over the reversed edges."""
+        return csgraph.dijkstra(self.cost.T.tocsr(), indices=np.unique(goals), min_only=True)
+
+    def plan(self, node: int, to_goal: np.ndarray, max_actions: int) -> list[tuple[int, int]]:
+        """Up to ``max_actions`` (action, node reached) steps of a cheapest path from ``node``
+        toward the goal; same-place edges are followed without an action. Empty if no path."""
+        steps: list[tuple[int, int]] = []
+        for _ in range(4 * max_actions):  # bounds the same-place hops in between
+            if len(steps) == max_actions or to_goal[node] == 0 or np.isinf(to_goal[node]):
+                break
+            lo, hi = self.cost.indptr[node], self.cost.indptr[node + 1]
+            nbrs = self.cost.indices[lo:hi]
+            if len(nbrs) == 0:
+                break
+            best = int(np.argmin(self.cost.data[lo:hi] + to_goal[nbrs]))
+            label = int(self.action[node, nbrs[best]]) - 1
+            node = int(nbrs[best])
+            if label != SAME_PLACE:
+                steps.append((label, node))
+        return steps
