@@ -132,6 +132,12 @@ def test_cli_stop_threshold_override(tiny_checkpoints: dict[str, Path], tmp_path
     res = runner.invoke(app, ["evaluate", "--checkpoint", str(tiny_checkpoints["ours"]),
                               "--set", "stop_threshold=3", "--out", str(out)])
     assert res.exit_code == 2 and "stop_threshold must be a unit distance in (0, 2]" in res.output
+    res = runner.invoke(app, ["evaluate", "--checkpoint", str(tiny_checkpoints["ours"]),
+                              "--set", "stop_threshold=1e-6", "--trials", "1", "--videos", "0",
+                              "--set", "max_steps=2", "--out", str(out)])
+    assert res.exit_code == 0, res.output  # YAML's string "1e-6" is a number too
+    rows = json.loads((out / "summary.json").read_text())["rows"]
+    assert rows[0]["stop_threshold"] == pytest.approx(1e-6, abs=1e-5)
 
 
 def test_cli_evaluate_bad_input(tiny_checkpoints: dict[str, Path], tmp_path: Path) -> None:

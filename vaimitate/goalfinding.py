@@ -8,6 +8,7 @@ methods, not between spawn draws.
 from __future__ import annotations
 
 import json
+import math
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -52,11 +53,15 @@ def build_agents(agents: list[str], checkpoints: list[Path], cfg: EvalConfig
             raise ValueError(f"unknown agent '{a}' (valid: {', '.join(AGENT_NAMES)})")
     systems = [load_system(p) for p in checkpoints]
     if cfg.stop_threshold is not None:
-        if not isinstance(cfg.stop_threshold, (int, float)) or not 0 < cfg.stop_threshold <= 2:
+        try:  # YAML reads 1e-6 (no dot) as a string
+            threshold = float(cfg.stop_threshold)
+        except (TypeError, ValueError):
+            threshold = math.nan
+        if not 0 < threshold <= 2:
             raise ConfigError(f"stop_threshold must be a unit distance in (0, 2], "
                               f"got {cfg.stop_threshold!r}")
         for s in systems:
-            s.stop_threshold.fill_(float(cfg.stop_threshold))
+            s.stop_threshold.fill_(threshold)
     if "memory" in agents and not systems:
         raise FitError("agent 'memory' needs a checkpoint (its features and fit data)")
     for a in agents:

@@ -1,0 +1,56 @@
+"""Is φ a place recogniser? Nearest training frame of each validation frame, judged by pose.
+
+    python scripts/probes/retrieval.py runs/ours-c-n/checkpoints/last.ckpt
+
+For every 7th validation frame, the k nearest training frames by unit feature distance: the
+share within 0.5 m and 45° of the query's pose, and the median metres apart. A ranking can be
+good while absolute distances are not (scripts/probes/stop.py): the `memory` agent uses the
+ranking, the stop threshold the absolute distance.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+import torch
+import torch.nn.functional as F
+
+from vaimitate.data.datamodule import WindowDataModule
+from vaimitate.train import load_system
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("checkpoint", type=Path)
+    ap.add_argument("--data", type=Path, default=Path("data/exploration"))
+    args = ap.parse_args()
+    system = load_system(args.checkpoint)
+    dm = WindowDataModule(args.data, system.cfg)
+    dm.setup("fit")
+
+    def features(loader: torch.utils.data.DataLoader) -> tuple[torch.Tensor, torch.Tensor]:
+        feats, poses = [], []
+        with torch.no_grad():
+            for b in loader:
+                feats.append(F.normalize(system.encode(b.obs.flatten(0, 1)).float(), dim=-1))
+                poses.append(b.pose.flatten(0, 1))
+        return torch.cat(feats), torch.cat(poses)
+
+    train_x, train_p = features(dm.train_dataloader())
+    val_x, val_p = features(dm.val_dataloader())
+    query = torch.arange(0, len(val_x), 7)
+    sim = val_x[query] @ train_x.T  # (Q, N)
+    print(f"{len(query)} validation queries against {len(train_x)} training frames")
+    for k in (1, 5):
+        top = sim.topk(k, dim=1).indices  # (Q, k)
+        metres = (val_p[query, None, :2] - train_p[top, :2]).norm(dim=-1)
+        turn = val_p[query, None, 2] - train_p[top, 2]
+        degrees = torch.rad2deg(torch.atan2(turn.sin(), turn.cos()).abs())
+        ok = (metres < 0.5) & (degrees < 45)
+        print(f"top {k}: {ok.float().mean():.3f} of the retrieved within 0.5 m and 45°, "
+              f"{ok.any(1).float().mean():.3f} of queries with one; median {metres.median():.2f} m")
+
+
+if __name__ == "__main__":
+    main()
