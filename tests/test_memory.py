@@ -68,8 +68,10 @@ def test_memory_agent_replays_a_recorded_path_to_its_goal(
     i = next(i for i in range(len(moves) - 6)
              if moves[i: i + 6].all() and (cat.segment[i: i + 7] == cat.segment[i]).all())
     start, goal = (tuple(float(v) for v in cat.pose[j]) for j in (i, i + 6))
+    # localise on the nearest frame only: among a one-epoch model's 3 nearest, a look-alike of
+    # the goal would win as the cheapest
     cfg = EvalConfig(max_steps=20, jitter_m=0.0, jitter_deg=0.0, success_m=0.05, success_deg=5,
-                     memory=MemoryConfig(goal_frames=1, closure_dist=1e-3))
+                     memory=MemoryConfig(goal_frames=1, localise=1, closure_dist=1e-3))
     system = load_system(tiny_checkpoints["ours"])
     system.stop_threshold.fill_(1e-6)  # the memory alone decides when it is there
     agent = MemoryAgent(system, build_memory(system, tiny_dataset, cfg.memory), cfg.memory)
