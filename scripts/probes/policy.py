@@ -10,29 +10,21 @@ with P(a_t = a_{t-1}) in the data.
 
 from __future__ import annotations
 
-import argparse
-from pathlib import Path
-
 import torch
 import torch.nn.functional as F
+from common import load, parser  # scripts/probes/common.py
 
-from vaimitate.data.datamodule import WindowDataModule
 from vaimitate.models import Policy, init_weights
-from vaimitate.train import load_system
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser()
-    ap.add_argument("checkpoint", type=Path)
-    ap.add_argument("--data", type=Path, default=Path("data/exploration"))
+    ap = parser()
     ap.add_argument("--epochs", type=int, default=15)
     ap.add_argument("--lr", type=float, default=1e-3)
     ap.add_argument("--no-goal", action="store_true")
     args = ap.parse_args()
     torch.manual_seed(0)
-    system = load_system(args.checkpoint)
-    dm = WindowDataModule(args.data, system.cfg)
-    dm.setup("fit")
+    system, dm = load(args)
 
     def features(loader: torch.utils.data.DataLoader) -> list[tuple[torch.Tensor, ...]]:
         out = []

@@ -10,24 +10,15 @@ ranking, the stop threshold the absolute distance.
 
 from __future__ import annotations
 
-import argparse
-from pathlib import Path
-
 import torch
 import torch.nn.functional as F
-
-from vaimitate.data.datamodule import WindowDataModule
-from vaimitate.train import load_system
+from common import load, parser  # scripts/probes/common.py
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser()
-    ap.add_argument("checkpoint", type=Path)
-    ap.add_argument("--data", type=Path, default=Path("data/exploration"))
+    ap = parser()
     args = ap.parse_args()
-    system = load_system(args.checkpoint)
-    dm = WindowDataModule(args.data, system.cfg)
-    dm.setup("fit")
+    system, dm = load(args)
 
     def features(loader: torch.utils.data.DataLoader) -> tuple[torch.Tensor, torch.Tensor]:
         feats, poses = [], []

@@ -11,26 +11,18 @@ under it for a few far-pair budgets, then the mean unit distance of pairs with h
 
 from __future__ import annotations
 
-import argparse
 import math
-from pathlib import Path
 
 import numpy as np
 import torch
 import torch.nn.functional as F
-
-from vaimitate.data.datamodule import WindowDataModule
-from vaimitate.train import load_system
+from common import load, parser  # scripts/probes/common.py
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser()
-    ap.add_argument("checkpoint", type=Path)
-    ap.add_argument("--data", type=Path, default=Path("data/exploration"))
+    ap = parser()
     args = ap.parse_args()
-    system = load_system(args.checkpoint)
-    dm = WindowDataModule(args.data, system.cfg)
-    dm.setup("fit")
+    system, dm = load(args)
     dist, metres, degrees = [], [], []
     with torch.no_grad():
         for b in dm.val_dataloader():
