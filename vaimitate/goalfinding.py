@@ -45,6 +45,18 @@ def latest_checkpoint(runs: Path = Path("runs")) -> Path:
     return found[-1]
 
 
+def override_threshold(systems: list[VARSystem], value: object) -> None:
+    """Every checkpoint stops at ``value`` instead of its calibrated threshold (sweeps)."""
+    try:  # YAML reads 1e-6 (no dot) as a string
+        threshold = float(value)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        threshold = math.nan
+    if not 0 < threshold <= 2:
+        raise ConfigError(f"stop_threshold must be a unit distance in (0, 2], got {value!r}")
+    for s in systems:
+        s.stop_threshold.fill_(threshold)
+
+
 def build_agents(agents: list[str], checkpoints: list[Path], cfg: EvalConfig
                  ) -> tuple[list[Agent], list[VARSystem]]:
     """One agent per checkpoint (its model decides the kind) plus the random baseline."""
@@ -53,15 +65,7 @@ def build_agents(agents: list[str], checkpoints: list[Path], cfg: EvalConfig
             raise ValueError(f"unknown agent '{a}' (valid: {', '.join(AGENT_NAMES)})")
     systems = [load_system(p) for p in checkpoints]
     if cfg.stop_threshold is not None:
-        try:  # YAML reads 1e-6 (no dot) as a string
-            threshold = float(cfg.stop_threshold)
-        except (TypeError, ValueError):
-            threshold = math.nan
-        if not 0 < threshold <= 2:
-            raise ConfigError(f"stop_threshold must be a unit distance in (0, 2], "
-                              f"got {cfg.stop_threshold!r}")
-        for s in systems:
-            s.stop_threshold.fill_(threshold)
+        override_threshold(systems, cfg.stop_threshold)
     if "memory" in agents and not systems:
         raise FitError("agent 'memory' needs a checkpoint (its features and fit data)")
     for a in agents:
