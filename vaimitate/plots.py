@@ -47,7 +47,8 @@ def trajectory_maps(env: dict, episodes: list[Episode], trials: list[Trial], out
             _arrow(ax, ep.goal, "tab:red", "goal")
             ax.add_patch(plt.Circle(ep.goal[:2], 0.5, fill=False, ls="--", color="tab:red"))
             wins = sum(t.success for t in trials if t.method == method and t.episode == ep.name)
-            ax.set_title(f"{method}, episode {ep.name}: {wins} successes", fontsize=9)
+            ax.set_title(f"{method}, episode {ep.name}: {wins} success{'' if wins == 1 else 'es'}",
+                         fontsize=9)
         fig.tight_layout()
         path = out / f"trajectories-{method}.png"
         fig.savefig(path, dpi=110)
