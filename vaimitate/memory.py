@@ -75,16 +75,25 @@ def mutual_neighbours(
     return torch.stack([i[keep], j[keep]], dim=1).numpy()
 
 
+def top_k(sim: np.ndarray, k: int) -> np.ndarray:
+    """sim: (F,) similarities -> (k,) indices of the largest, largest first."""
+    top = np.argpartition(-sim, k)[:k] if k < len(sim) else np.arange(len(sim))
+    return top[np.argsort(-sim[top])]
+
+
 @dataclass
 class TopoMemory:
-    """The graph as a sparse (F, F) matrix of edge costs, and each edge's action."""
+    """The graph as a sparse (F, F) matrix of edge costs, each edge's action beside it, and the
+    reversed graph for the search from the goal (built once, used every trial)."""
 
     feats: np.ndarray
     """(F, D) unit features"""
     cost: sparse.csr_matrix
     """(F, F): cost[i, j] of the edge i -> j (1 for an action, ``closure_cost`` for a closure)"""
-    action: sparse.csr_matrix
-    """(F, F): action + 1 along each edge (0 = a same-place edge; sparse zeros are implicit)"""
+    label: np.ndarray
+    """(E,) the action along each edge, aligned with ``cost.data``; SAME_PLACE for none"""
+    reverse: sparse.csr_matrix
+    """``cost`` transposed: Dijkstra from the goals walks the edges backwards"""
     closures: int
     """how many loop-closure pairs"""
 
@@ -112,20 +121,19 @@ class TopoMemory:
         src, dst, label, weight = src[order], dst[order], label[order], weight[order]
         first = np.r_[True, (np.diff(src) != 0) | (np.diff(dst) != 0)]
         src, dst, label, weight = src[first], dst[first], label[first], weight[first]
-        cost = sparse.csr_matrix((weight, (src, dst)), shape=(n, n))
-        act = sparse.csr_matrix((label + 1, (src, dst)), shape=(n, n))
-        return cls(feats, cost, act, len(pairs))
+        # rows given by indptr over the sorted edges, so cost.data keeps this order (and label)
+        indptr = np.searchsorted(src, np.arange(n + 1))
+        cost = sparse.csr_matrix((weight, dst, indptr), shape=(n, n))
+        return cls(feats, cost, label.astype(np.int64), cost.T.tocsr(), len(pairs))
 
     def nearest(self, unit: np.ndarray, k: int) -> np.ndarray:
         """unit: (D,) -> (k,) indices of the nearest frames, nearest first."""
-        sim = self.feats @ unit
-        top = np.argpartition(-sim, k)[:k] if k < len(sim) else np.arange(len(sim))
-        return top[np.argsort(-sim[top])]
+        return top_k(self.feats @ unit, k)
 
     def cost_to(self, goals: np.ndarray) -> np.ndarray:
         """goals: (g,) node indices -> (F,) cheapest path cost from each node to any goal
         (inf where there is none): Dijkstra from the goals over the reversed edges."""
-        return csgraph.dijkstra(self.cost.T.tocsr(), indices=np.unique(goals), min_only=True)
+        return csgraph.dijkstra(self.reverse, indices=np.unique(goals), min_only=True)
 
     def plan(self, node: int, to_goal: np.ndarray, max_actions: int) -> list[tuple[int, int]]:
         """Up to ``max_actions`` (action, node reached) steps of a cheapest path from ``node``
@@ -139,7 +147,7 @@ class TopoMemory:
             if len(nbrs) == 0:
                 break
             best = int(np.argmin(self.cost.data[lo:hi] + to_goal[nbrs]))
-            label = int(self.action[node, nbrs[best]]) - 1
+            label = int(self.label[lo + best])
             node = int(nbrs[best])
             if label != SAME_PLACE:
                 steps.append((label, node))

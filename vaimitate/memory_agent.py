@@ -27,7 +27,7 @@ from vaimitate.agents import STOP, Stopper, _tensor, method_name
 from vaimitate.config import ConfigError, MemoryConfig
 from vaimitate.data.frames import Catalog, MemoryFrames, load_catalog
 from vaimitate.data.validate import DatasetError
-from vaimitate.memory import TopoMemory, mutual_neighbours, unit_features
+from vaimitate.memory import TopoMemory, mutual_neighbours, top_k, unit_features
 from vaimitate.system import VARSystem
 
 
@@ -103,7 +103,7 @@ class MemoryAgent:
         sim = self.memory.feats @ unit
         if self.node is not None and not blocked and (sim > sim[self.node]).sum() < self.cfg.track:
             return self.node
-        found = self.memory.nearest(unit, self.cfg.localise)
+        found = top_k(sim, self.cfg.localise)
         return int(found[np.argmin(self.to_goal[found])])
 
     def act(self, obs: np.ndarray) -> int:
