@@ -2,10 +2,12 @@
 
     python scripts/probes/policy.py runs/ours-c-n/checkpoints/last.ckpt --epochs 15
     python scripts/probes/policy.py runs/ours-c-n/checkpoints/last.ckpt --epochs 3 --no-goal
+    python scripts/probes/policy.py runs/ours-c-n/checkpoints/last.ckpt --epochs 8 --mlp
 
 Prints validation accuracy per epoch, overall and for the last steps of the window (the last
 column is the step whose goal is the next frame). Compare with ``--no-goal`` (goal zeroed) and
-with P(a_t = a_{t-1}) in the data.
+with P(a_t = a_{t-1}) in the data. ``--mlp`` puts an MLP over [φ, φ_goal, φ_goal − φ] before
+the LSTM, so that comparing the view with the goal is one layer away.
 """
 
 from __future__ import annotations
@@ -13,8 +15,27 @@ from __future__ import annotations
 import torch
 import torch.nn.functional as F
 from common import load, parser  # scripts/probes/common.py
+from torch import Tensor, nn
 
 from vaimitate.models import Policy, init_weights
+from vaimitate.models.policy import prev_action_one_hot
+
+
+class MLPPolicy(nn.Module):
+    """ReLU(Linear([φ, φ_goal, φ_goal − φ])) -> LSTM(D) with one-hot(a_{t-1}) -> 4 logits."""
+
+    def __init__(self, dim: int) -> None:
+        super().__init__()
+        self.pre = nn.Sequential(nn.Linear(3 * dim, dim), nn.ReLU())
+        self.lstm = nn.LSTM(dim + 4, dim, batch_first=True)
+        self.out = nn.Linear(dim, 4)
+
+    def forward(self, phi: Tensor, goal: Tensor, prev: Tensor) -> tuple[Tensor, None]:
+        """phi: (B, T, D), goal: (B, D), prev: (B, T) -> logits (B, T, 4)."""
+        goal = goal[:, None].expand(-1, phi.shape[1], -1)
+        x = self.pre(torch.cat([phi, goal, goal - phi], dim=-1))
+        out, _ = self.lstm(torch.cat([x, prev_action_one_hot(prev)], dim=-1))
+        return self.out(out), None
 
 
 def main() -> None:
@@ -22,6 +43,7 @@ def main() -> None:
     ap.add_argument("--epochs", type=int, default=15)
     ap.add_argument("--lr", type=float, default=1e-3)
     ap.add_argument("--no-goal", action="store_true")
+    ap.add_argument("--mlp", action="store_true", help="MLP over [φ, goal, goal − φ] first")
     args = ap.parse_args()
     torch.manual_seed(0)
     system, dm = load(args)
@@ -36,7 +58,7 @@ def main() -> None:
         return out
 
     train, val = features(dm.train_dataloader()), features(dm.val_dataloader())
-    policy = Policy(system.cfg.dim)
+    policy = MLPPolicy(system.cfg.dim) if args.mlp else Policy(system.cfg.dim)
     init_weights(policy)
     opt = torch.optim.Adam(policy.parameters(), lr=args.lr)
     for epoch in range(args.epochs):
