@@ -249,8 +249,15 @@ def fit(
     name: Annotated[
         str | None, typer.Option(help="Run folder name (default: time-variant).")
     ] = None,
+    stage: Annotated[
+        str,
+        typer.Option(
+            help="all | main | reach (reach: only the reach heads, into the --resume checkpoint)."
+        ),
+    ] = "all",
 ) -> None:
-    """Train the forward, inverse and policy models on goal-relabelled windows."""
+    """Train the forward, inverse and policy models on goal-relabelled windows, then the
+    reachability head and local controller of the `nav` agent (settings: --set reach.KEY=V)."""
     with clean_errors():
         from vaimitate.learn.fit import fit as run_fit
 
@@ -274,7 +281,7 @@ def fit(
 
             cfg = cfg_from_checkpoint(resume)  # a bare --resume continues the run as it was
         dev: int | str = int(devices) if devices.isdigit() else devices
-        run = run_fit(data, cfg, runs, dev, resume, name)
+        run = run_fit(data, cfg, runs, dev, resume, name, stage=stage)
         typer.echo(f"run folder: {run}")
 
 
@@ -288,8 +295,9 @@ def evaluate(
     agent: Annotated[
         list[str] | None,
         typer.Option(
-            help="random | inverse | zsi | ours | memory (repeatable; default: the checkpoints' "
-            "models; memory: each checkpoint's features planning on its exploration data)."
+            help="random | inverse | zsi | ours | memory | nav (repeatable; default: the "
+            "checkpoints' models; memory, nav: each checkpoint's features planning on its "
+            "exploration data; nav needs the fit's reach heads)."
         ),
     ] = None,
     episodes: Annotated[

@@ -86,6 +86,35 @@ class CollectConfig:
 
 
 @dataclass(frozen=True)
+class ReachConfig:
+    """`fit`'s last stage: heads on frozen features for the `nav` agent (learn/reach.py)."""
+
+    enabled: bool = True
+    """train the reachability head and the local controller after the main fit"""
+    steps: int = 4000
+    """optimiser steps (batches of pairs)"""
+    batch_size: int = 512
+    """pairs per batch"""
+    lr: float = 1e-3
+    """Adam learning rate"""
+    hidden: int = 256
+    """hidden width of both heads"""
+    near: int = 2
+    """pairs at most this many actions apart are "the same place" (bin 0)"""
+    reach: int = 5
+    """... at most this many are "reachable" (bins 0-1)"""
+    max_gap: int = 10
+    """positives are drawn at gaps 0..max_gap of one segment (bins 0-2)"""
+    far_gap: int = 60
+    """same-segment pairs at least this far apart are far (bin 3) ..."""
+    far_weight: float = 0.2
+    """... with this loss weight: a random walk in a small room comes back, so they are not
+    sure negatives (other segments' frames are far with weight 1)"""
+    controller_gap: int = 4
+    """the local controller learns the first movement action toward frames 1..this ahead"""
+
+
+@dataclass(frozen=True)
 class FitConfig:
     model: str = "ours"
     """ours (view-action forward model), zsi (conventional forward model), inverse (Nair et al.)"""
@@ -165,6 +194,8 @@ class FitConfig:
     compile: bool = False
     """torch.compile the loss computation, networks included (on CPU it needs a C compiler;
     bench/bench_fit.py measures it)"""
+    reach: ReachConfig = field(default_factory=ReachConfig)
+    """the reachability / local-controller stage (for the `nav` agent)"""
 
 
 @dataclass(frozen=True)
@@ -187,6 +218,60 @@ class MemoryConfig:
     """recorded actions of a plan replayed before localising again"""
     track: int = 200
     """keep the node a plan arrived at while it is among the view's k nearest frames"""
+
+
+@dataclass(frozen=True)
+class NavConfig:
+    """The `nav` agent (navigate/nav_agent.py, navigate/graph.py; issue 9). Tuned on dev.yaml."""
+
+    data: str = ""
+    """exploration dataset it plans on ("" = the one the checkpoint was fit on)"""
+    score: str = "head"
+    """what scores pairs of views: head (the checkpoint's reachability head) or feature (unit
+    feature distance against the stop threshold: the ablation without the head)"""
+    closures: str = "verified"
+    """loop closures: verified (scored, checked over aligned neighbours) or mutual (mutual
+    nearest neighbours in feature space, the memory agent's: the ablation)"""
+    execute: str = "closed"
+    """closed (re-localise every step, local controller toward a waypoint) or replay (the
+    path's recorded actions, open loop for `replay` steps: the ablation)"""
+    candidates: int = 8
+    """closure candidates per anchor frame: its nearest frames in feature space"""
+    stride: int = 2
+    """every stride-th frame is an anchor that looks for closures (all frames are nodes)"""
+    min_gap: int = 20
+    """frames of one segment closer than this in time are never closure candidates"""
+    window: int = 2
+    """closure check: the median over aligned frames -window..window around both"""
+    closure_p: float = 0.8
+    """a closure needs P(reachable) of its aligned pairs (median) and P(same place) of the
+    pair itself at least this"""
+    max_closures: int = 20000
+    """keep at most the best this many closures"""
+    closure_cost: float = 2.0
+    """path cost of a loop closure (an action costs 1)"""
+    goal_nodes: int = 5
+    """the goal is attached to up to this many nodes (1 = the single best frame: the ablation)"""
+    goal_candidates: int = 64
+    """nearest frames in feature space that are scored as goal nodes"""
+    localise: int = 32
+    """nearest frames scored when the agent re-localises globally"""
+    track: int = 12
+    """nodes of the current path (and the current node) tried first when re-localising"""
+    local_p: float = 0.5
+    """a node of the path is kept as the location if P(same place) is at least this"""
+    waypoint: int = 6
+    """the waypoint is the farthest of the path's next this many nodes ..."""
+    waypoint_p: float = 0.6
+    """... that the head marks reachable with at least this P"""
+    stop_p: float = 0.7
+    """stop when P(same place) of the view and the goal is at least this ..."""
+    stop_steps: int = 2
+    """... on this many consecutive views ..."""
+    stop_hops: float = 4.0
+    """... and the located node is at most this path cost from a goal node"""
+    replay: int = 5
+    """execute=replay: recorded actions replayed before localising again"""
 
 
 @dataclass(frozen=True)
@@ -228,6 +313,8 @@ class EvalConfig:
     """base seed; trial k of episode e uses (seed, e, k)"""
     memory: MemoryConfig = field(default_factory=MemoryConfig)
     """the `memory` agent"""
+    nav: NavConfig = field(default_factory=NavConfig)
+    """the `nav` agent"""
 
 
 T = TypeVar("T")

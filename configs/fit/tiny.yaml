@@ -5,3 +5,7 @@ window: 12
 max_epochs: 2
 val_fraction: 0.2
 log_every: 1
+reach:
+  steps: 30
+  batch_size: 64
+  hidden: 32

@@ -5,7 +5,11 @@ A run folder holds:
     checkpoints/         last.ckpt and best.ckpt (lowest val/loss); each alone rebuilds the model
     logs/version_K/      metrics.csv of every logged metric (CSVLogger), one version a (re)start
     summary.json         epochs, wall time, final validation metrics, the stop threshold,
-                         goal use (switch-step accuracy, accuracy by horizon)
+                         goal use (switch-step accuracy, accuracy by horizon), and ``reach``:
+                         the reach stage's calibration on held-out segments
+
+The reach stage (learn/reach.py) runs after the main fit: heads on the frozen features for the
+`nav` agent, saved in last.ckpt under the key ``reach``.
 """
 
 from __future__ import annotations
@@ -27,7 +31,9 @@ from lightning.pytorch.loggers import CSVLogger
 
 from vaimitate.config import FitConfig, from_dict, to_dict
 from vaimitate.data.datamodule import WindowDataModule, window_starts
+from vaimitate.data.frames import MemoryFrames, load_catalog
 from vaimitate.learn.progress import progress_callbacks, quiet
+from vaimitate.learn.reach import check_reach_config, fit_reach, load_heads, save_heads
 from vaimitate.learn.system import FORWARD_LOSSES, MODELS, VARSystem
 from vaimitate.models import FUSIONS
 
@@ -35,6 +41,9 @@ from vaimitate.models import FUSIONS
 class FitError(ValueError):
     """A fit that cannot start: the message names the problem."""
 
+
+STAGES = ("all", "main", "reach")
+"""`fit --stage`: both stages, the main fit only, or the reach stage on a checkpoint"""
 
 # the keys that make two runs' weights interchangeable: a resume must not change them
 ARCHITECTURE = ("model", "fusion", "loss", "dim", "window")
@@ -99,12 +108,27 @@ def fit(
     fast_dev_run: bool | int = False,
     progress: bool = True,
     callbacks: Sequence[L.Callback] = (),
+    stage: str = "all",
 ) -> Path:
     """Train one model on the dataset in ``data``; returns the run folder.
+
+    stage: all (the main fit, then the reach stage if ``cfg.reach.enabled``), main (the main fit
+    only) or reach (only the reach stage, into the ``resume`` checkpoint: heads for a
+    checkpoint fit before the stage existed, or new ``reach.*`` settings).
 
     progress: a live bar where stdout is a terminal, else one line per epoch (learn/progress.py).
     callbacks: more Lightning callbacks for the Trainer (bench/bench_fit.py's clock).
     """
+    if stage not in STAGES:
+        raise FitError(f"unknown stage '{stage}' (valid: {', '.join(STAGES)})")
+    check_reach_config(cfg.reach)
+    if stage == "reach":
+        if resume is None:
+            raise FitError("--stage reach needs --resume CKPT: the checkpoint to add heads to")
+        # the checkpoint's own fit (its split and seed) with this call's reach settings
+        done = dataclasses.replace(cfg_from_checkpoint(resume), reach=cfg.reach)
+        reach_stage(Path(resume), Path(data), done)
+        return Path(resume).resolve().parent.parent
     check_variants(cfg)
     dm = WindowDataModule(data, cfg)
     cfg = dataclasses.replace(cfg, log_every=min(cfg.log_every, _fewest_batches(dm, cfg)))
@@ -182,7 +206,32 @@ def fit(
         _fit_model(trainer, model, dm, resume, cfg)
     if trainer.is_global_zero:
         _summary(run, trainer, model, time.perf_counter() - start, ckpt)
+        if stage == "all" and cfg.reach.enabled and not fast_dev_run:
+            reach_stage(run / "checkpoints" / "last.ckpt", Path(data), cfg)
     return run
+
+
+def reach_stage(checkpoint: Path, data: Path, cfg: FitConfig) -> dict[str, Any]:
+    """Train the reach heads on ``checkpoint``'s frozen features (learn/reach.py), save them
+    into it, and put their calibration in the run's summary.json under ``reach``."""
+    system = load_system(checkpoint)
+    cat = load_catalog(data)
+    if system.data_fingerprint and system.data_fingerprint != cat.fingerprint:
+        raise FitError(f"checkpoint {checkpoint} was trained on another dataset than {data}")
+    frames = MemoryFrames(cat, Path(data) / ".cache").array
+    heads, report = fit_reach(system, frames, cat, cfg.reach, cfg.seed, cfg.val_fraction)
+    save_heads(checkpoint, heads, cfg.reach, report)
+    summary_path = checkpoint.resolve().parent.parent / "summary.json"
+    summary = json.loads(summary_path.read_text()) if summary_path.is_file() else {}
+    summary["reach"] = report
+    summary_path.write_text(json.dumps(summary, indent=1))
+    print(
+        f"reach stage: {report.get('seconds')} s, AUC(same place vs success region) "
+        f"{report.get('auc_near_vs_region')}, controller accuracy by gap "
+        f"{report.get('controller_acc_by_gap')}",
+        flush=True,
+    )
+    return report
 
 
 def _fewest_batches(dm: WindowDataModule, cfg: FitConfig) -> int:
@@ -238,6 +287,10 @@ def load_system(path: Path) -> VARSystem:
     read_checkpoint_meta(path)
     system = VARSystem.load_from_checkpoint(path, map_location="cpu")
     system.eval()
+    ckpt = torch.load(path, map_location="cpu", weights_only=False)
+    found = load_heads(ckpt, system.cfg.dim)
+    # the reach stage's heads (None for a checkpoint without them); not part of the state_dict
+    system.__dict__["reach_heads"] = found[0] if found else None
     return system
 
 

@@ -34,6 +34,7 @@ from vaimitate.navigate.memory_agent import (
     check_memory_config,
     memory_folder,
 )
+from vaimitate.navigate.nav_agent import check_nav_config, make_nav_agent
 from vaimitate.navigate.plots import (
     action_similarity,
     similarity_figure,
@@ -52,7 +53,7 @@ from vaimitate.sim.camera import to_model_view
 from vaimitate.sim.planner import shortest_path
 from vaimitate.sim.world import World, describe_env, world_from_description
 
-AGENT_NAMES = ("random", "inverse", "zsi", "ours", "memory")
+AGENT_NAMES = ("random", "inverse", "zsi", "ours", "memory", "nav")
 
 
 def latest_checkpoint(runs: Path = Path("runs")) -> Path:
@@ -87,10 +88,11 @@ def build_agents(
     systems = [load_system(p) for p in checkpoints]
     if cfg.stop_threshold is not None:
         override_threshold(systems, cfg.stop_threshold)
-    if "memory" in agents and not systems:
-        raise FitError("agent 'memory' needs a checkpoint (its features and fit data)")
+    for graph_agent in ("memory", "nav"):
+        if graph_agent in agents and not systems:
+            raise FitError(f"agent '{graph_agent}' needs a checkpoint (its features and fit data)")
     for a in agents:
-        if a not in ("random", "memory") and not any(s.cfg.model == a for s in systems):
+        if a not in ("random", "memory", "nav") and not any(s.cfg.model == a for s in systems):
             raise FitError(
                 f"agent '{a}' needs a checkpoint of a `--model {a}` fit "
                 f"(got {', '.join(s.cfg.model for s in systems) or 'none'})"
@@ -109,6 +111,10 @@ def build_agents(
         for s, path in zip(systems, checkpoints, strict=True):
             folder = memory_folder(path, cfg.memory)
             out.append(MemoryAgent(s, build_memory(s, folder, cfg.memory), cfg.memory))
+    if "nav" in agents:
+        check_nav_config(cfg.nav)
+        for s, path in zip(systems, checkpoints, strict=True):
+            out.append(make_nav_agent(s, path, cfg.nav))
     names = [a.name for a in out]
     for i, a in enumerate(out):  # two checkpoints of one variant: tell the rows apart
         if names.count(a.name) > 1:

@@ -22,7 +22,6 @@ from pathlib import Path
 
 import numpy as np
 import torch
-import torch.nn.functional as F
 from scipy import sparse
 from scipy.sparse import csgraph
 
@@ -32,15 +31,6 @@ SAME_PLACE = -1
 """edge label of a loop closure or a no-op: no action to replay"""
 REVERSE_TURN = (1, 2)
 """turn_right and turn_left undo each other"""
-
-
-def unit_features(system: torch.nn.Module, frames: np.ndarray, batch: int = 2048) -> np.ndarray:
-    """frames: (F, 42, 42) uint8 -> (F, D) float32 unit features of ``system.encode``."""
-    out = []
-    for lo in range(0, len(frames), batch):
-        obs = torch.from_numpy(np.ascontiguousarray(frames[lo : lo + batch]))[:, None]
-        out.append(F.normalize(system.encode(obs).float(), dim=-1).cpu().numpy())
-    return np.concatenate(out) if out else np.zeros((0, 1), np.float32)
 
 
 def mutual_neighbours(
@@ -105,6 +95,8 @@ class TopoMemory:
     """(E, 2) the loop-closure pairs i < j (the evaluator checks them against recorded poses)"""
     source: Path | None = None
     """the dataset folder of the frames; the agent never opens it (only the evaluator does)"""
+    segment: np.ndarray | None = None
+    """(F,) the recorded segment of each frame (the nav agent checks a goal node's neighbours)"""
 
     @classmethod
     def build(

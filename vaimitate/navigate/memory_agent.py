@@ -32,9 +32,10 @@ import yaml
 from vaimitate.config import ConfigError, MemoryConfig
 from vaimitate.data.frames import Catalog, MemoryFrames, load_catalog
 from vaimitate.data.validate import DatasetError
+from vaimitate.learn.reach import unit_features
 from vaimitate.learn.system import VARSystem
 from vaimitate.navigate.agents import STOP, Stopper, _tensor, method_name
-from vaimitate.navigate.memory import TopoMemory, mutual_neighbours, top_k, unit_features
+from vaimitate.navigate.memory import TopoMemory, mutual_neighbours, top_k
 
 
 def check_memory_config(cfg: MemoryConfig) -> None:

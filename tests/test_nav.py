@@ -1,0 +1,231 @@
+"""The `nav` stack (issue 9): reach labels, verified closures, goal attachment, closed loop."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import torch
+from typer.testing import CliRunner
+
+from vaimitate.cli import app
+from vaimitate.config import FitConfig, NavConfig, ReachConfig
+from vaimitate.data.frames import load_catalog
+from vaimitate.learn.fit import load_system
+from vaimitate.learn.reach import FAR, Frames, controller_pairs, reach_pairs
+from vaimitate.learn.system import VARSystem
+from vaimitate.models.reach import PairHeads, gap_bins
+from vaimitate.navigate.goal import attach_goal
+from vaimitate.navigate.graph import verified_closures
+from vaimitate.navigate.memory import TopoMemory, mutual_neighbours
+from vaimitate.navigate.nav_agent import FAILED, FORWARD, make_nav_agent
+from vaimitate.navigate.scores import FeatureScore
+from vaimitate.sim.camera import to_model_view
+from vaimitate.sim.world import World
+
+runner = CliRunner()
+SPANS = np.array([[0, 9], [10, 19]])  # two segments: frames 0-9 and 10-29
+
+
+def test_reach_pairs_are_labelled_by_their_segments() -> None:
+    cfg = ReachConfig(near=1, reach=2, max_gap=3, far_gap=12, far_weight=0.25)
+    frames = Frames(SPANS, 30)
+    pairs, gap, weight = reach_pairs(frames, 3000, cfg, np.random.default_rng(0))
+    seg = frames.seg
+    pos, far = gap >= 0, gap == FAR
+    assert (pos | far).all() and pos.any() and far.any()
+    # positives: one segment, i before j, 0..max_gap apart, weight 1
+    d = pairs[pos, 1] - pairs[pos, 0]
+    assert (seg[pairs[pos, 0]] == seg[pairs[pos, 1]]).all() and d.min() >= 0 and d.max() <= 3
+    assert (gap[pos] == d).all() and (weight[pos] == 1).all()
+    # same-segment negatives only where a segment is long enough, at the lower weight
+    same = far & (seg[pairs[:, 0]] == seg[pairs[:, 1]])
+    assert same.any() and ((pairs[same, 1] - pairs[same, 0]) >= 12).all()
+    assert (weight[same] == 0.25).all() and (weight[far & ~same] == 1).all()
+    bins = gap_bins(torch.tensor([0, 1, 2, 3, 4, FAR]), near=1, reach=2, max_gap=3)
+    assert bins.tolist() == [0, 0, 1, 2, 3, 3]
+
+
+def test_controller_labels_are_the_first_recorded_move() -> None:
+    cfg = ReachConfig(controller_gap=3)
+    action = np.array([3, 3, 1, 0, 2, 3, 0, 0, 1, -1] + [0] * 19 + [-1])
+    pairs, label = controller_pairs(Frames(SPANS, 30), action, 2000, cfg, np.random.default_rng(1))
+    assert len(pairs) > 100
+    for (i, j), a in zip(pairs, label, strict=True):
+        moves = [int(x) for x in action[i:j] if x not in (3, -1)]
+        assert 1 <= j - i <= 3 and a == moves[0]
+    # a pair with only no-ops between it has no label and is left out
+    assert not ((pairs[:, 0] == 0) & (pairs[:, 1] == 2)).any()
+
+
+def _walk_features(rng: np.random.Generator, n: int, dim: int = 64, step: float = 0.15):
+    """(n, dim) unit features along a smooth random walk: frames k steps apart are about
+    step * sqrt(k) apart; two walks from different starts are far apart."""
+    x = rng.normal(size=dim)
+    out = []
+    for _ in range(n):
+        x = x / np.linalg.norm(x)
+        out.append(x)
+        x = x + rng.normal(scale=step / np.sqrt(dim), size=dim)
+    return np.array(out, np.float32)
+
+
+def _layout() -> tuple[np.ndarray, np.ndarray]:
+    """Segments A (frames 0-20) and B (21-41). B 30-34 revisit A 5-9 (a true loop: aligned
+    neighbours match); B 38 alone looks like A 15 (a look-alike: its neighbours do not)."""
+    rng = np.random.default_rng(0)
+    u = np.concatenate([_walk_features(rng, 21), _walk_features(rng, 21)])
+    u[30:35] = u[5:10]
+    u[38] = u[15]
+    return u, np.repeat([0, 1], 21)
+
+
+def _scorer(dim: int = 64) -> FeatureScore:
+    system = VARSystem(FitConfig(dim=8))
+    system.stop_threshold.fill_(0.3)
+    return FeatureScore(system, PairHeads(dim, 8))
+
+
+def test_the_sequence_check_rejects_a_look_alike_closure() -> None:
+    u, segment = _layout()
+    cfg = NavConfig(candidates=2, stride=1, min_gap=6, window=2, closure_p=0.8)
+    pairs, score = verified_closures(_scorer(), u, segment, cfg)
+    found = {tuple(p) for p in pairs.tolist()}
+    assert (7, 32) in found and (5, 30) in found and (score >= 0.8).all()
+    assert (15, 38) not in found
+    assert all(i < 21 and 30 <= j <= 34 for i, j in found)  # only the revisit of A by B
+    # mutual nearest neighbours (the ablation) take the look-alike
+    assert [15, 38] in mutual_neighbours(u, segment, 1, 0.1, min_gap=6).tolist()
+
+
+def test_goal_attaches_to_several_nodes_and_not_to_a_look_alike() -> None:
+    u, segment = _layout()
+    action = np.r_[np.zeros(20), -1, np.zeros(20), -1].astype(int)
+    graph = TopoMemory.build(u, action, np.zeros((0, 2), int))
+    graph.segment = segment
+    cfg = NavConfig(goal_nodes=3, goal_candidates=6, window=2)
+    goals = attach_goal(_scorer(), u, graph, u[15], cfg)
+    assert len(goals) == 3 and goals[0] == 15 and 38 not in goals
+    assert set(goals) <= {13, 14, 15, 16, 17}
+    single = attach_goal(_scorer(), u, graph, u[15], NavConfig(goal_nodes=1, window=0))
+    assert single in ([15], [38])  # one frame, no check: the look-alike ties
+
+
+def _blocked_pose(world: World) -> tuple[float, float, float]:
+    """A free pose whose forward move is blocked (facing a wall)."""
+    for x in np.linspace(-2.0, 2.0, 41):
+        for yaw in (0.0, np.pi / 2, np.pi, -np.pi / 2):
+            for y in np.linspace(-2.0, 2.0, 41):
+                if world.is_free(x, y, yaw):
+                    world.robot.set_pose(x, y, yaw)
+                    if world.step(FORWARD):
+                        return float(x), float(y), float(yaw)
+    raise AssertionError("no blocked pose found")
+
+
+def test_closed_loop_replans_after_a_blocked_edge(
+    world: World, tiny_dataset: Path, tiny_checkpoints: dict[str, Path]
+) -> None:
+    system = load_system(tiny_checkpoints["ours"])
+    agent = make_nav_agent(system, tiny_checkpoints["ours"], NavConfig(stop_p=1.0))
+    cat = load_catalog(tiny_dataset)
+    pose = _blocked_pose(world)
+    world.robot.set_pose(*pose)
+    agent.reset(to_model_view(world.render()[None])[0], np.random.default_rng(0))
+    # the agent believes it is on a recorded forward move and that the plan goes through it
+    i = int(np.flatnonzero(cat.action == FORWARD)[0])
+    edge = agent._edge(i, i + 1)
+    agent.node, agent.path = i, [i, i + 1]
+    before = agent.to_goal.copy()
+    assert world.step(FORWARD)  # blocked: the bumper fires
+    agent.bumped()
+    action = agent.act(to_model_view(world.render()[None])[0])
+    assert agent.cost.data[edge] == FAILED and agent.memory.cost.data[edge] != FAILED
+    assert action in (1, 2)  # a turn, not the blocked move again
+    assert np.isfinite(agent.to_goal).sum() <= np.isfinite(before).sum()
+    agent.reset(to_model_view(world.render()[None])[0], np.random.default_rng(0))
+    assert agent.cost.data[edge] != FAILED  # a failed edge is that trial's only
+
+
+def test_cli_nav_agent_end_to_end(tiny_checkpoints: dict[str, Path], tmp_path: Path) -> None:
+    summary = json.loads((tiny_checkpoints["ours"].parents[1] / "summary.json").read_text())
+    reach = summary["reach"]  # the fit's reach stage ran and was calibrated
+    assert {"by_distance", "auc_near_vs_region", "controller_acc_by_gap"} <= set(reach)
+    out = tmp_path / "eval"
+    args = ["evaluate", "--agent", "nav", "--checkpoint", str(tiny_checkpoints["ours"])]
+    res = runner.invoke(
+        app,
+        [
+            *args,
+            "--trials",
+            "1",
+            "--videos",
+            "0",
+            "--out",
+            str(out),
+            "--set",
+            "max_steps=8",
+            "--set",
+            "min_path=1",
+        ],
+    )
+    assert res.exit_code == 0, res.output
+    trials = json.loads((out / "trials.json").read_text())
+    assert {t["method"] for t in trials} == {"Ours-C-N+nav"}
+    assert all("goal_nodes" in t["diagnosis"] and "node_error" in t["diagnosis"] for t in trials)
+    rows = json.loads((out / "summary.json").read_text())["rows"]
+    assert "closure_precision" in rows[0]
+
+
+def test_bad_nav_and_reach_settings_are_one_line(
+    tiny_checkpoints: dict[str, Path], tiny_dataset: Path, tmp_path: Path
+) -> None:
+    ckpt = str(tiny_checkpoints["ours"])
+    for setting in ("nav.score=bogus", "nav.goal_nodes=0", "nav.stop_p=2"):
+        res = runner.invoke(
+            app,
+            [
+                "evaluate",
+                "--agent",
+                "nav",
+                "--checkpoint",
+                ckpt,
+                "--set",
+                setting,
+                "--out",
+                str(tmp_path / "x"),
+            ],
+        )
+        assert res.exit_code != 0 and len(res.output.strip().splitlines()) == 1, res.output
+        assert "nav." in res.output
+    res = runner.invoke(app, ["fit", "--data", str(tiny_dataset), "--set", "reach.near=9"])
+    assert res.exit_code != 0 and "reach" in res.output and res.output.count("\n") == 1
+    res = runner.invoke(app, ["fit", "--data", str(tiny_dataset), "--stage", "reach"])
+    assert res.exit_code != 0 and "--resume" in res.output
+    # a checkpoint fit before the reach stage: the error says how to add the heads
+    old = tmp_path / "old" / "checkpoints" / "last.ckpt"
+    old.parent.mkdir(parents=True)
+    blob = torch.load(ckpt, map_location="cpu", weights_only=False)
+    del blob["reach"]
+    torch.save(blob, old)
+    res = runner.invoke(
+        app,
+        [
+            "evaluate",
+            "--agent",
+            "nav",
+            "--checkpoint",
+            str(old),
+            "--set",
+            f"nav.data={tiny_dataset}",
+            "--out",
+            str(tmp_path / "y"),
+        ],
+    )
+    assert res.exit_code != 0 and "--stage reach" in res.output, res.output
+    res = runner.invoke(
+        app, ["fit", "--data", str(tiny_dataset), "--stage", "reach", "--resume", str(old)]
+    )
+    assert res.exit_code == 0, res.output
+    assert load_system(old).reach_heads is not None

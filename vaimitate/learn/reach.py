@@ -1,0 +1,253 @@
+"""`fit`'s reach stage: a reachability head and a local controller on frozen features.
+
+After the main fit, every frame of the dataset is encoded once by the trained state model
+(unit features u = φ/‖φ‖), and two small heads (models/reach.py) learn from pairs of them:
+
+- reachability: gap-bin labels (``gap_bins``). Positives are pairs of one training segment
+  0..max_gap actions apart (i before j). Negatives are pairs of two different segments (weight
+  1) and pairs of one segment at least ``far_gap`` actions apart (weight ``far_weight``: a random
+  walk in a small room comes back, so they are not sure negatives). A pair of two segments that
+  happen to cross is label noise we accept, as SPTM does.
+- local controller: the first movement action from frame i toward frame i + g, g in
+  1..controller_gap, of one segment (a no-op first is skipped to the next recorded move).
+
+The heads are saved in the checkpoint under ``reach`` (``attach`` loads them); their
+calibration on held-out segments against recorded pose distance is returned for summary.json
+(poses label the report only, never a training pair).
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+
+from vaimitate.config import NOOP, ConfigError, ReachConfig, to_dict
+from vaimitate.data.datamodule import segment_spans, split_segments
+from vaimitate.data.frames import Catalog
+from vaimitate.models.reach import PairHeads, gap_bins
+
+FAR = -1
+"""gap label of a pair that is far (another segment, or far apart in one)"""
+DIST_BINS_M = (0.0, 0.25, 0.5, 1.0, 2.0, float("inf"))
+"""calibration: true distance bins of the held-out pairs"""
+
+
+def check_reach_config(cfg: ReachConfig) -> None:
+    """A ConfigError for a setting the stage cannot train with."""
+    for key in ("steps", "batch_size", "hidden", "reach", "max_gap", "controller_gap"):
+        if getattr(cfg, key) < 1:
+            raise ConfigError(f"reach.{key} must be at least 1, got {getattr(cfg, key)}")
+    if not 0 <= cfg.near < cfg.reach < cfg.max_gap < cfg.far_gap:
+        raise ConfigError(
+            "reach needs 0 <= near < reach < max_gap < far_gap, got "
+            f"{cfg.near}, {cfg.reach}, {cfg.max_gap}, {cfg.far_gap}"
+        )
+    if not 0 <= cfg.far_weight <= 1 or cfg.lr <= 0:
+        raise ConfigError("reach.far_weight must be in [0, 1] and reach.lr positive")
+
+
+class Frames:
+    """Per-frame segment bounds of a set of segments, for sampling pairs inside them."""
+
+    def __init__(self, spans: np.ndarray, n_frames: int):
+        """spans: (G, 2) [first frame, transitions] of the chosen segments."""
+        self.index = np.concatenate([np.arange(f, f + n + 1) for f, n in spans])  # (N,)
+        self.end = np.full(n_frames, -1, np.int64)  # last frame of each frame's segment
+        self.seg = np.full(n_frames, -1, np.int64)
+        for g, (f, n) in enumerate(spans):
+            self.end[f : f + n + 1], self.seg[f : f + n + 1] = f + n, g
+
+    def ahead(self, n: int, lo: int, hi: int, rng: np.random.Generator) -> np.ndarray:
+        """(n, 2) pairs (i, i + g) of one segment, g ~ U[lo, hi] (fewer if segments are short)."""
+        out = []
+        for _ in range(20):  # rejection: most draws fit in a segment
+            i = rng.choice(self.index, 2 * n)
+            j = i + rng.integers(lo, hi + 1, 2 * n)
+            ok = j <= self.end[i]
+            out.append(np.stack([i[ok], j[ok]], 1))
+            if sum(len(o) for o in out) >= n:
+                break
+        return np.concatenate(out)[:n]
+
+    def across(self, n: int, rng: np.random.Generator) -> np.ndarray:
+        """(n, 2) pairs of frames of two different segments."""
+        i, j = rng.choice(self.index, 2 * n), rng.choice(self.index, 2 * n)
+        keep = self.seg[i] != self.seg[j]
+        return np.stack([i[keep], j[keep]], 1)[:n]
+
+
+def reach_pairs(
+    frames: Frames, n: int, cfg: ReachConfig, rng: np.random.Generator
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """n labelled pairs: (n, 2) frames, (n,) gap (FAR = far), (n,) loss weight.
+    Half are positives, a third other-segment negatives, the rest same-segment far pairs."""
+    pos = frames.ahead(n // 2, 0, cfg.max_gap, rng)
+    far_same = frames.ahead(n - n // 2 - n // 3, cfg.far_gap, 4 * cfg.far_gap, rng)
+    across = frames.across(n - len(pos) - len(far_same), rng)
+    pairs = np.concatenate([pos, far_same, across])
+    gap = np.r_[pos[:, 1] - pos[:, 0], np.full(len(far_same) + len(across), FAR)]
+    weight = np.r_[np.ones(len(pos)), np.full(len(far_same), cfg.far_weight), np.ones(len(across))]
+    return pairs, gap, weight.astype(np.float32)
+
+
+def controller_pairs(
+    frames: Frames, action: np.ndarray, n: int, cfg: ReachConfig, rng: np.random.Generator
+) -> tuple[np.ndarray, np.ndarray]:
+    """(m, 2) pairs 1..controller_gap apart and (m,) the first movement action between them."""
+    pairs = frames.ahead(n, 1, cfg.controller_gap, rng)
+    label = np.full(len(pairs), -1, np.int64)
+    for o in range(cfg.controller_gap):  # the first recorded action that is not a no-op
+        at = pairs[:, 0] + o
+        a = np.where(at < pairs[:, 1], action[np.minimum(at, len(action) - 1)], -1)
+        fill = (label < 0) & (a >= 0) & (a != NOOP)
+        label[fill] = a[fill]
+    keep = label >= 0
+    return pairs[keep], label[keep]
+
+
+def train_heads(
+    u: torch.Tensor, cat: Catalog, spans: np.ndarray, cfg: ReachConfig, seed: int
+) -> PairHeads:
+    """u: (F, D) unit features of every frame; spans: the training segments -> trained heads."""
+    rng = np.random.default_rng([seed, 0x2EAC])
+    frames = Frames(spans, len(u))
+    with torch.random.fork_rng(devices=[]):
+        torch.manual_seed(seed)
+        heads = PairHeads(u.shape[1], cfg.hidden)
+    opt = torch.optim.Adam(heads.parameters(), lr=cfg.lr)
+    n = cfg.batch_size
+    for _ in range(cfg.steps):
+        pairs, gap, weight = reach_pairs(frames, n, cfg, rng)
+        bins = gap_bins(torch.from_numpy(gap), cfg.near, cfg.reach, cfg.max_gap)
+        logits = heads.reach(u[pairs[:, 0]], u[pairs[:, 1]])  # (n, 4)
+        w = torch.from_numpy(weight)
+        loss = (F.cross_entropy(logits, bins, reduction="none") * w).sum() / w.sum()
+        cpairs, label = controller_pairs(frames, cat.action, n, cfg, rng)
+        clogits = heads.controller(u[cpairs[:, 0]], u[cpairs[:, 1]])
+        loss = loss + F.cross_entropy(clogits, torch.from_numpy(label))
+        opt.zero_grad(set_to_none=True)
+        loss.backward()
+        opt.step()
+    return heads.eval()
+
+
+def _auc(score: np.ndarray, positive: np.ndarray) -> float | None:
+    """Area under the ROC curve (rank form); None without both classes."""
+    n_pos, n_neg = int(positive.sum()), int((~positive).sum())
+    if not n_pos or not n_neg:
+        return None
+    ranks = np.empty(len(score))
+    ranks[np.argsort(score, kind="stable")] = np.arange(1, len(score) + 1)
+    return float((ranks[positive].sum() - n_pos * (n_pos + 1) / 2) / (n_pos * n_neg))
+
+
+@torch.no_grad()
+def calibration(
+    heads: PairHeads,
+    u: torch.Tensor,
+    cat: Catalog,
+    spans: np.ndarray,
+    cfg: ReachConfig,
+    seed: int,
+    n: int = 20000,
+) -> dict[str, Any]:
+    """The heads on held-out segments: P(same place) and P(reachable) by true distance, the
+    AUC of P(same place) for "within 0.5 m and 45°", and the controller's accuracy by gap."""
+    rng = np.random.default_rng([seed, 0xCA1])
+    frames = Frames(spans, len(u))
+    if len(frames.index) < 2:
+        return {}
+    pairs = np.concatenate([frames.ahead(n // 2, 0, cfg.max_gap, rng), frames.across(n, rng)])
+    pairs = pairs[: n + n // 2]
+    p = heads.reach(u[pairs[:, 0]], u[pairs[:, 1]]).float().softmax(-1).numpy()
+    near, reach = p[:, 0], p[:, :2].sum(1)
+    a, b = cat.pose[pairs[:, 0]].astype(np.float64), cat.pose[pairs[:, 1]].astype(np.float64)
+    m = np.hypot(a[:, 0] - b[:, 0], a[:, 1] - b[:, 1])
+    deg = np.abs(np.degrees((a[:, 2] - b[:, 2] + np.pi) % (2 * np.pi) - np.pi))
+    region = (m <= 0.5) & (deg <= 45)
+    by_distance = []
+    for lo, hi in zip(DIST_BINS_M[:-1], DIST_BINS_M[1:], strict=True):
+        sel = (m >= lo) & (m < hi)
+        by_distance.append(
+            {
+                "m": [lo, hi if np.isfinite(hi) else None],
+                "pairs": int(sel.sum()),
+                "p_near": round(float(near[sel].mean()), 3) if sel.any() else None,
+                "p_reach": round(float(reach[sel].mean()), 3) if sel.any() else None,
+            }
+        )
+    sure = near >= 0.9
+    cpairs, label = controller_pairs(frames, cat.action, n, cfg, rng)
+    pred = heads.controller(u[cpairs[:, 0]], u[cpairs[:, 1]]).argmax(-1).numpy()
+    gaps = cpairs[:, 1] - cpairs[:, 0]
+    by_gap = [
+        round(float((pred[gaps == g] == label[gaps == g]).mean()), 3) if (gaps == g).any() else None
+        for g in range(1, cfg.controller_gap + 1)
+    ]
+    return {
+        "pairs": len(pairs),
+        "by_distance": by_distance,
+        "auc_near_vs_region": round(_auc(near, region) or float("nan"), 4),
+        "precision_near_0.9": round(float(region[sure].mean()), 4) if sure.any() else None,
+        "share_near_0.9": round(float(sure.mean()), 4),
+        "controller_acc_by_gap": by_gap,
+    }
+
+
+@torch.no_grad()
+def unit_features(system: torch.nn.Module, frames: np.ndarray, batch: int = 2048) -> np.ndarray:
+    """frames: (F, 42, 42) uint8 -> (F, D) float32 unit features of ``system.encode``."""
+    out = []
+    for lo in range(0, len(frames), batch):
+        obs = torch.from_numpy(np.ascontiguousarray(frames[lo : lo + batch]))[:, None]
+        out.append(F.normalize(system.encode(obs).float(), dim=-1).cpu().numpy())
+    return np.concatenate(out) if out else np.zeros((0, 1), np.float32)
+
+
+def fit_reach(
+    system: torch.nn.Module,
+    frames: np.ndarray,
+    cat: Catalog,
+    cfg: ReachConfig,
+    seed: int,
+    val_fraction: float,
+) -> tuple[PairHeads, dict[str, Any]]:
+    """frames: (F, 42, 42) uint8, all of ``cat``'s. Encode every frame, train both heads on the
+    fit's training segments (the same seeded split) and calibrate them on its validation
+    segments -> (heads, the summary's ``reach`` dict)."""
+    check_reach_config(cfg)
+    start = time.perf_counter()
+    u = torch.from_numpy(unit_features(system, frames))  # (F, D)
+    spans = segment_spans(cat)
+    train, val = split_segments(len(spans), val_fraction, seed)
+    heads = train_heads(u, cat, spans[train], cfg, seed)
+    report = calibration(heads, u, cat, spans[val], cfg, seed) if len(val) else {}
+    report["seconds"] = round(time.perf_counter() - start, 1)
+    return heads, report
+
+
+def save_heads(ckpt_path: Path, heads: PairHeads, cfg: ReachConfig, report: dict) -> None:
+    """Write the heads into the checkpoint file (atomically) under the key ``reach``."""
+    ckpt = torch.load(ckpt_path, map_location="cpu", weights_only=False)
+    ckpt["reach"] = {"cfg": to_dict(cfg), "state_dict": heads.state_dict(), "report": report}
+    tmp = ckpt_path.with_suffix(".tmp")
+    torch.save(ckpt, tmp)
+    tmp.replace(ckpt_path)
+
+
+def load_heads(ckpt: dict[str, Any], dim: int) -> tuple[PairHeads, ReachConfig] | None:
+    """The heads a checkpoint dict carries, or None (a checkpoint from before the stage)."""
+    from vaimitate.config import from_dict
+
+    blob = ckpt.get("reach")
+    if not blob:
+        return None
+    cfg = from_dict(ReachConfig, blob["cfg"])
+    heads = PairHeads(dim, cfg.hidden)
+    heads.load_state_dict(blob["state_dict"])
+    return heads.eval(), cfg

@@ -1,0 +1,86 @@
+"""Heads on pairs of frozen unit features (issue 9): reachability and a local controller.
+
+Both read a pair (u_i, u_j) of unit features φ/‖φ‖ of two views, i before j:
+
+- ``ReachHead`` says how many actions apart they are, as logits over gap bins
+  (``gap_bins``): [0, near], (near, reach], (reach, max_gap], and "far" (other segments, or
+  the same segment much later). P(gap <= reach) is "j is reachable from i"; P(gap <= near) is
+  "the same place" (localisation, loop closures, the stop).
+- ``LocalController`` gives the first movement action from view i toward view j for pairs at
+  most a few actions apart: a memoryless short-horizon policy (SPTM's locomotion network,
+  ViNG's and GNM's local controller), trained on nothing else.
+
+Plain modules: learn/reach.py trains them, navigate/nav_agent.py uses them.
+"""
+
+from __future__ import annotations
+
+import torch
+from torch import Tensor, nn
+
+from vaimitate.models.state_net import N_ACTIONS
+
+N_BINS = 4
+"""gap bins: near, reachable, a few more steps, far"""
+
+
+def gap_bins(gap: Tensor, near: int, reach: int, max_gap: int) -> Tensor:
+    """gap: (N,) int64 actions from i to j (-1 = far: another segment or much later) ->
+    (N,) int64 bin 0..3."""
+    out = torch.full_like(gap, 3)
+    out[(gap >= 0) & (gap <= max_gap)] = 2
+    out[(gap >= 0) & (gap <= reach)] = 1
+    out[(gap >= 0) & (gap <= near)] = 0
+    return out
+
+
+def pair_input(u_i: Tensor, u_j: Tensor) -> Tensor:
+    """u_i, u_j: (N, D) -> (N, 4D): both, their product and their absolute difference (the
+    symmetric parts make "the same place" easy to read; the pair itself keeps the order)."""
+    return torch.cat([u_i, u_j, u_i * u_j, (u_i - u_j).abs()], dim=-1)
+
+
+class PairMLP(nn.Module):
+    """(u_i, u_j) -> 4D -> hidden -> hidden -> out logits, ELU in between."""
+
+    def __init__(self, dim: int, out: int, hidden: int = 256) -> None:
+        super().__init__()
+        self.net = nn.Sequential(
+            nn.Linear(4 * dim, hidden),
+            nn.ELU(),
+            nn.Linear(hidden, hidden),
+            nn.ELU(),
+            nn.Linear(hidden, out),
+        )
+
+    def forward(self, u_i: Tensor, u_j: Tensor) -> Tensor:
+        """u_i, u_j: (N, D) unit features -> (N, out) logits."""
+        return self.net(pair_input(u_i, u_j))
+
+
+class ReachHead(PairMLP):
+    """Gap-bin logits of a pair (bins: ``gap_bins``)."""
+
+    def __init__(self, dim: int, hidden: int = 256) -> None:
+        super().__init__(dim, N_BINS, hidden)
+
+    @torch.no_grad()
+    def within(self, u_i: Tensor, u_j: Tensor, upto_bin: int) -> Tensor:
+        """(N,) P(gap bin <= upto_bin): 0 = the same place, 1 = reachable."""
+        return self(u_i, u_j).float().softmax(-1)[:, : upto_bin + 1].sum(-1)
+
+
+class LocalController(PairMLP):
+    """First-action logits (N, 4) from view i toward a view j a few actions ahead."""
+
+    def __init__(self, dim: int, hidden: int = 256) -> None:
+        super().__init__(dim, N_ACTIONS, hidden)
+
+
+class PairHeads(nn.Module):
+    """Both heads, as one module saved under the checkpoint's ``reach`` key."""
+
+    def __init__(self, dim: int, hidden: int = 256) -> None:
+        super().__init__()
+        self.reach = ReachHead(dim, hidden)
+        self.controller = LocalController(dim, hidden)

@@ -1,0 +1,156 @@
+"""The `nav` agent's graph: exploration frames joined by recorded actions and loop closures.
+
+Nodes and action edges are the memory agent's (``TopoMemory``, memory.py). Loop closures are
+found as SPTM finds them, with its sequence check:
+
+1. candidates: every ``stride``-th frame (an anchor) takes its ``candidates`` nearest frames in
+   unit feature space, frames of its own segment fewer than ``min_gap`` apart left out;
+2. score: P(same place) of the pair, both orders averaged (the head reads i before j);
+3. verify: the median, over offsets o in -window..window, of P(reachable) of the aligned pair
+   (i + o, j + o) (both inside their segments). A true closure's neighbours are at most 2|o|
+   actions apart, so reachable; a look-alike's neighbours are not;
+4. keep the best ``max_closures`` whose score and verified median are both >= ``closure_p``.
+
+``closures=mutual`` swaps steps 1-4 for the memory agent's mutual nearest neighbours (the
+ablation). The closures are cached beside the shards, keyed by features, heads and settings.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import io
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from vaimitate.config import NavConfig
+from vaimitate.data.frames import Catalog
+from vaimitate.navigate.memory import TopoMemory, mutual_neighbours
+from vaimitate.navigate.scores import HeadScore
+
+
+def candidates(
+    u: np.ndarray, segment: np.ndarray, k: int, stride: int, min_gap: int, chunk: int = 1024
+) -> np.ndarray:
+    """u: (F, D) unit features, segment: (F,) -> (C, 2) pairs (anchor, neighbour), anchors
+    every ``stride`` frames, each with its k most similar frames (its own recent past and
+    future in its segment excluded)."""
+    x = torch.from_numpy(u)
+    seg = torch.from_numpy(segment)
+    idx = torch.arange(len(x))
+    anchors = idx[::stride]
+    out = []
+    for lo in range(0, len(anchors), chunk):
+        rows = anchors[lo : lo + chunk]
+        cos = x[rows] @ x.T  # (c, F)
+        own = (seg[rows, None] == seg[None]) & ((rows[:, None] - idx[None]).abs() < min_gap)
+        cos[own] = -2.0
+        top = cos.topk(min(k, len(x) - 1), dim=1).indices  # (c, k)
+        out.append(torch.stack([rows[:, None].expand_as(top), top], -1).reshape(-1, 2))
+    pairs = torch.cat(out).numpy() if out else np.zeros((0, 2), np.int64)
+    pairs = np.sort(pairs, axis=1)  # i < j, one copy of a pair found from both ends
+    return np.unique(pairs, axis=0)
+
+
+def both_ways(score, ui: np.ndarray, uj: np.ndarray) -> np.ndarray:
+    """The mean of score(i, j) and score(j, i): a closure has no order."""
+    return 0.5 * (score(ui, uj) + score(uj, ui))
+
+
+def verify(
+    scorer: HeadScore, u: np.ndarray, segment: np.ndarray, pairs: np.ndarray, window: int
+) -> np.ndarray:
+    """(C, 2) pairs -> (C,) median P(reachable) of the aligned pairs (i + o, j + o), o in
+    -window..window, over the offsets where both stay inside their segments (o = 0 always)."""
+    n = len(u)
+    scores = np.full((len(pairs), 2 * window + 1), np.nan, np.float32)
+    for c, o in enumerate(range(-window, window + 1)):
+        i, j = pairs[:, 0] + o, pairs[:, 1] + o
+        ok = (i >= 0) & (j < n) & (i < n) & (j >= 0)
+        ok[ok] &= (segment[i[ok]] == segment[pairs[ok, 0]]) & (
+            segment[j[ok]] == segment[pairs[ok, 1]]
+        )
+        if ok.any():
+            scores[ok, c] = both_ways(scorer.reach, u[i[ok]], u[j[ok]])
+    return np.nanmedian(scores, axis=1)
+
+
+def verified_closures(
+    scorer: HeadScore, u: np.ndarray, segment: np.ndarray, cfg: NavConfig
+) -> tuple[np.ndarray, np.ndarray]:
+    """Steps 1-4 of the module docstring -> (E, 2) pairs i < j, (E,) their verified scores."""
+    pairs = candidates(u, segment, cfg.candidates, cfg.stride, cfg.min_gap)
+    keep = np.zeros(len(pairs), bool)
+    score = np.zeros(len(pairs), np.float32)
+    for lo in range(0, len(pairs), 65536):  # the head in batches: bounded memory
+        p = pairs[lo : lo + 65536]
+        s = both_ways(scorer.near, u[p[:, 0]], u[p[:, 1]])
+        keep[lo : lo + len(p)] = s >= cfg.closure_p
+        score[lo : lo + len(p)] = s
+    pairs, score = pairs[keep], score[keep]
+    checked = (
+        np.concatenate(
+            [
+                verify(scorer, u, segment, pairs[lo : lo + 65536], cfg.window)
+                for lo in range(0, len(pairs), 65536)
+            ]
+        )
+        if len(pairs)
+        else np.zeros(0, np.float32)
+    )
+    ok = checked >= cfg.closure_p
+    pairs, checked = pairs[ok], np.minimum(checked[ok], score[ok])
+    best = np.argsort(-checked, kind="stable")[: cfg.max_closures]
+    return pairs[best], checked[best]
+
+
+def cache_key(u: np.ndarray, scorer: HeadScore, cfg: NavConfig) -> str:
+    """Features, heads and every closure setting: a change in any one builds anew."""
+    key = hashlib.sha256(u.tobytes())
+    buf = io.BytesIO()
+    torch.save(scorer.heads.state_dict(), buf)
+    key.update(buf.getvalue())
+    settings = (
+        cfg.score,
+        cfg.closures,
+        cfg.candidates,
+        cfg.stride,
+        cfg.min_gap,
+        cfg.window,
+        cfg.closure_p,
+        cfg.max_closures,
+    )
+    key.update(repr(settings).encode())
+    return key.hexdigest()[:16]
+
+
+def load_cached(path: Path) -> np.ndarray | None:
+    """Cached (E, 2) closures, or None when missing or damaged (then it is rebuilt)."""
+    try:
+        pairs = np.load(path)
+    except (OSError, ValueError, EOFError):
+        return None
+    ok = pairs.ndim == 2 and pairs.shape[1] == 2 and np.issubdtype(pairs.dtype, np.integer)
+    return pairs if ok else None
+
+
+def build_graph(
+    scorer: HeadScore, u: np.ndarray, cat: Catalog, folder: Path, cfg: NavConfig
+) -> TopoMemory:
+    """The graph over ``folder``'s frames (u: their (F, D) unit features), closures cached in
+    ``folder/.cache``."""
+    cache = folder / ".cache" / f"nav-closures-{cache_key(u, scorer, cfg)}.npy"
+    pairs = load_cached(cache)
+    if pairs is None:
+        if cfg.closures == "mutual":  # the memory agent's defaults (MemoryConfig)
+            pairs = mutual_neighbours(u, cat.segment, 5, 0.5, min_gap=10)
+        else:
+            pairs, _ = verified_closures(scorer, u, cat.segment, cfg)
+        cache.parent.mkdir(exist_ok=True)
+        tmp = cache.with_suffix(".tmp.npy")
+        np.save(tmp, pairs)
+        tmp.replace(cache)  # atomic: an interrupted save never leaves a truncated cache
+    graph = TopoMemory.build(u, cat.action, pairs, cfg.closure_cost, source=folder)
+    graph.segment = cat.segment
+    return graph
