@@ -35,7 +35,7 @@ def printed_json(out: str) -> dict[str, Any]:
 
 
 def test_every_bench_script_has_a_smoke_test() -> None:
-    tested = {"bench_collect", "bench_fit"}
+    tested = {"bench_collect", "bench_fit", "bench_nav"}
     assert {p.stem for p in BENCH.glob("*.py")} == tested
 
 
@@ -65,6 +65,18 @@ def test_bench_fit_runs(tiny_dataset: Path, capsys: pytest.CaptureFixture[str]) 
         assert res[phase]["global_steps"] == res["ours"]["global_steps"] > 0
         assert 0 <= res[phase]["val/policy_acc"] <= 1 and res[phase]["val/loss"] > 0
     assert "window-steps/s: ratio" in out and "bf16 " in out
+
+
+@pytest.mark.slow
+def test_bench_nav_runs(
+    tiny_dataset: Path, tiny_checkpoints: dict[str, Path], capsys: pytest.CaptureFixture[str]
+) -> None:
+    args = ["--checkpoint", str(tiny_checkpoints["ours"]), "--data", str(tiny_dataset)]
+    script("bench_nav").main([*args, "--views", "5"])
+    out = capsys.readouterr().out
+    res = printed_json(out)
+    assert res["frames"] > 0 and res["ms_per_view"] > 0 and res["bare_ms_per_view"] > 0
+    assert res["ratio_build_vs_bare"] > 0 and "per view: ratio nav/bare" in out
 
 
 def test_bad_precision_is_one_line(tiny_dataset: Path, tmp_path: Path) -> None:

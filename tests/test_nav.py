@@ -89,7 +89,7 @@ def _scorer(dim: int = 64) -> FeatureScore:
 
 def test_the_sequence_check_rejects_a_look_alike_closure() -> None:
     u, segment = _layout()
-    cfg = NavConfig(candidates=2, stride=1, min_gap=6, window=2, closure_p=0.8)
+    cfg = NavConfig(candidates=2, closure_dist=0.1, min_gap=6, window=2, closure_p=0.8)
     pairs, score = verified_closures(_scorer(), u, segment, cfg)
     found = {tuple(p) for p in pairs.tolist()}
     assert (7, 32) in found and (5, 30) in found and (score >= 0.8).all()

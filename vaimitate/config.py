@@ -235,15 +235,15 @@ class NavConfig:
     execute: str = "closed"
     """closed (re-localise every step, local controller toward a waypoint) or replay (the
     path's recorded actions, open loop for `replay` steps: the ablation)"""
-    candidates: int = 8
-    """closure candidates per anchor frame: its nearest frames in feature space"""
-    stride: int = 2
-    """every stride-th frame is an anchor that looks for closures (all frames are nodes)"""
-    min_gap: int = 20
+    candidates: int = 5
+    """closure candidates are mutual k nearest neighbours in feature space ..."""
+    closure_dist: float = 0.5
+    """... closer than this unit distance"""
+    min_gap: int = 10
     """frames of one segment closer than this in time are never closure candidates"""
     window: int = 2
     """closure check: the median over aligned frames -window..window around both"""
-    closure_p: float = 0.8
+    closure_p: float = 0.5
     """a closure needs P(reachable) of its aligned pairs (median) and P(same place) of the
     pair itself at least this"""
     max_closures: int = 20000

@@ -3,16 +3,18 @@
 Nodes and action edges are the memory agent's (``TopoMemory``, memory.py). Loop closures are
 found as SPTM finds them, with its sequence check:
 
-1. candidates: every ``stride``-th frame (an anchor) takes its ``candidates`` nearest frames in
-   unit feature space, frames of its own segment fewer than ``min_gap`` apart left out;
+1. candidates: pairs of frames that are mutual ``candidates`` nearest neighbours in unit
+   feature space under ``closure_dist`` (the memory agent's closures; frames of one segment
+   fewer than ``min_gap`` apart left out). scripts/probes/closures.py measured the
+   alternative, every second frame's 8 nearest: 73 % of them right against 93 % here, and the
+   head's score did not make up the difference;
 2. score: P(same place) of the pair, both orders averaged (the head reads i before j);
 3. verify: the median, over offsets o in -window..window, of P(reachable) of the aligned pair
    (i + o, j + o) (both inside their segments). A true closure's neighbours are at most 2|o|
    actions apart, so reachable; a look-alike's neighbours are not;
 4. keep the best ``max_closures`` whose score and verified median are both >= ``closure_p``.
 
-``closures=mutual`` swaps steps 1-4 for the memory agent's mutual nearest neighbours (the
-ablation). The closures are cached beside the shards, keyed by features, heads and settings.
+``closures=mutual`` keeps step 1 alone (the memory agent's closures: the ablation). The closures are cached beside the shards, keyed by features, heads and settings.
 """
 
 from __future__ import annotations
@@ -28,29 +30,6 @@ from vaimitate.config import NavConfig
 from vaimitate.data.frames import Catalog
 from vaimitate.navigate.memory import TopoMemory, mutual_neighbours
 from vaimitate.navigate.scores import HeadScore
-
-
-def candidates(
-    u: np.ndarray, segment: np.ndarray, k: int, stride: int, min_gap: int, chunk: int = 1024
-) -> np.ndarray:
-    """u: (F, D) unit features, segment: (F,) -> (C, 2) pairs (anchor, neighbour), anchors
-    every ``stride`` frames, each with its k most similar frames (its own recent past and
-    future in its segment excluded)."""
-    x = torch.from_numpy(u)
-    seg = torch.from_numpy(segment)
-    idx = torch.arange(len(x))
-    anchors = idx[::stride]
-    out = []
-    for lo in range(0, len(anchors), chunk):
-        rows = anchors[lo : lo + chunk]
-        cos = x[rows] @ x.T  # (c, F)
-        own = (seg[rows, None] == seg[None]) & ((rows[:, None] - idx[None]).abs() < min_gap)
-        cos[own] = -2.0
-        top = cos.topk(min(k, len(x) - 1), dim=1).indices  # (c, k)
-        out.append(torch.stack([rows[:, None].expand_as(top), top], -1).reshape(-1, 2))
-    pairs = torch.cat(out).numpy() if out else np.zeros((0, 2), np.int64)
-    pairs = np.sort(pairs, axis=1)  # i < j, one copy of a pair found from both ends
-    return np.unique(pairs, axis=0)
 
 
 def both_ways(score, ui: np.ndarray, uj: np.ndarray) -> np.ndarray:
@@ -80,7 +59,7 @@ def verified_closures(
     scorer: HeadScore, u: np.ndarray, segment: np.ndarray, cfg: NavConfig
 ) -> tuple[np.ndarray, np.ndarray]:
     """Steps 1-4 of the module docstring -> (E, 2) pairs i < j, (E,) their verified scores."""
-    pairs = candidates(u, segment, cfg.candidates, cfg.stride, cfg.min_gap)
+    pairs = mutual_neighbours(u, segment, cfg.candidates, cfg.closure_dist, cfg.min_gap)
     keep = np.zeros(len(pairs), bool)
     score = np.zeros(len(pairs), np.float32)
     for lo in range(0, len(pairs), 65536):  # the head in batches: bounded memory
@@ -115,7 +94,7 @@ def cache_key(u: np.ndarray, scorer: HeadScore, cfg: NavConfig) -> str:
         cfg.score,
         cfg.closures,
         cfg.candidates,
-        cfg.stride,
+        cfg.closure_dist,
         cfg.min_gap,
         cfg.window,
         cfg.closure_p,
@@ -143,8 +122,8 @@ def build_graph(
     cache = folder / ".cache" / f"nav-closures-{cache_key(u, scorer, cfg)}.npy"
     pairs = load_cached(cache)
     if pairs is None:
-        if cfg.closures == "mutual":  # the memory agent's defaults (MemoryConfig)
-            pairs = mutual_neighbours(u, cat.segment, 5, 0.5, min_gap=10)
+        if cfg.closures == "mutual":  # step 1 alone
+            pairs = mutual_neighbours(u, cat.segment, cfg.candidates, cfg.closure_dist, cfg.min_gap)
         else:
             pairs, _ = verified_closures(scorer, u, cat.segment, cfg)
         cache.parent.mkdir(exist_ok=True)

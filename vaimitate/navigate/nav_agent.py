@@ -130,6 +130,8 @@ class NavAgent:
                 return int(local[int(np.argmax(p))])
         found = top_k(self.u @ u, cfg.localise)
         p = self.scorer.near(np.repeat(u[None], len(found), 0), self.u[found])
+        # a node without a path to the goal is no use to plan from: the best one with a path
+        p = np.where(np.isfinite(self.to_goal[found]), p, p - 1.0)
         best = np.flatnonzero(p >= p.max() - 0.05)  # near-ties: the one closer to the goal
         return int(found[best[np.argmin(self.to_goal[found[best]])]])
 
@@ -183,7 +185,6 @@ def check_nav_config(cfg: NavConfig) -> None:
             )
     for key in (
         "candidates",
-        "stride",
         "goal_nodes",
         "goal_candidates",
         "localise",

@@ -1,0 +1,88 @@
+"""The `nav` stack's speed: graph build and per-view planning, against the bare paths.
+
+    python bench/bench_nav.py --checkpoint runs/nav-ours-s0/checkpoints/last.ckpt \
+        --data data/exploration --views 300
+
+Graph build (closures only, no cache): ours is the verified closures (chunked top-k candidates,
+the head on each, the aligned-window check); the bare one is the memory agent's mutual nearest
+neighbours over the same features (the same F x F similarities, no head, no check).
+Per view: ours is ``NavAgent.act`` (encode, re-localise, stop test, plan, waypoint, controller)
+on recorded views of the dataset; the bare one is what every learned agent pays per view,
+the encoding and one similarity search over the nodes. Rendering is left out of both.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from vaimitate.config import NavConfig
+from vaimitate.data.frames import MemoryFrames, load_catalog
+from vaimitate.learn.fit import load_system
+from vaimitate.navigate.agents import _tensor
+from vaimitate.navigate.graph import verified_closures
+from vaimitate.navigate.memory import mutual_neighbours, top_k
+from vaimitate.navigate.nav_agent import make_nav_agent, node_features
+from vaimitate.navigate.scores import HeadScore
+
+
+def main(argv: list[str] | None = None) -> dict:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--checkpoint", type=Path, required=True)
+    ap.add_argument("--data", type=Path, required=True)
+    ap.add_argument("--views", type=int, default=300)
+    args = ap.parse_args(argv)
+    cfg = NavConfig(data=str(args.data))
+    system = load_system(args.checkpoint)
+    cat = load_catalog(args.data)
+    start = time.perf_counter()
+    u = node_features(system, args.checkpoint, args.data, cat)
+    features_s = time.perf_counter() - start
+    scorer = HeadScore(system, system.reach_heads)
+    start = time.perf_counter()
+    pairs, _ = verified_closures(scorer, u, cat.segment, cfg)
+    ours_build = time.perf_counter() - start
+    start = time.perf_counter()
+    mutual = mutual_neighbours(u, cat.segment, 5, 0.5, min_gap=10)
+    bare_build = time.perf_counter() - start
+
+    agent = make_nav_agent(system, args.checkpoint, cfg)
+    frames = MemoryFrames(cat, args.data / ".cache").array
+    rng = np.random.default_rng(0)
+    agent.reset(frames[int(rng.integers(len(frames)))], rng)
+    views = frames[np.arange(args.views) % len(frames)]
+    start = time.perf_counter()
+    for v in views:
+        agent.act(v)
+    ours_step = (time.perf_counter() - start) / len(views)
+    start = time.perf_counter()
+    with torch.no_grad():
+        for v in views:
+            phi = torch.nn.functional.normalize(system.encode(_tensor(v)).float(), dim=-1)
+            top_k(u @ phi[0].numpy(), cfg.localise)
+    bare_step = (time.perf_counter() - start) / len(views)
+    res = {
+        "frames": len(u),
+        "features_s": round(features_s, 2),
+        "graph_build_s": round(ours_build, 2),
+        "bare_mutual_build_s": round(bare_build, 2),
+        "closures": len(pairs),
+        "bare_closures": len(mutual),
+        "ratio_build_vs_bare": round(ours_build / max(bare_build, 1e-9), 3),
+        "ms_per_view": round(1000 * ours_step, 2),
+        "bare_ms_per_view": round(1000 * bare_step, 2),
+        "ratio_view_vs_bare": round(ours_step / max(bare_step, 1e-9), 3),
+    }
+    print(json.dumps(res, indent=1))
+    print(f"graph build: ratio nav/bare {res['ratio_build_vs_bare']}")
+    print(f"per view: ratio nav/bare {res['ratio_view_vs_bare']}")
+    return res
+
+
+if __name__ == "__main__":
+    main()
