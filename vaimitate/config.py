@@ -246,7 +246,7 @@ class NavConfig:
     closure_p: float = 0.5
     """a closure needs P(reachable) of its aligned pairs (median) and P(same place) of the
     pair itself at least this"""
-    max_closures: int = 20000
+    max_closures: int = 100000
     """keep at most the best this many closures"""
     closure_cost: float = 2.0
     """path cost of a loop closure (an action costs 1)"""

@@ -14,7 +14,8 @@ found as SPTM finds them, with its sequence check:
    actions apart, so reachable; a look-alike's neighbours are not;
 4. keep the best ``max_closures`` whose score and verified median are both >= ``closure_p``.
 
-``closures=mutual`` keeps step 1 alone (the memory agent's closures: the ablation). The closures are cached beside the shards, keyed by features, heads and settings.
+``closures=mutual`` keeps step 1 alone (the memory agent's closures: the ablation). The
+closures are cached beside the shards, keyed by features, heads and settings.
 """
 
 from __future__ import annotations
