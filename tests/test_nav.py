@@ -136,7 +136,7 @@ def test_closed_loop_replans_after_a_blocked_edge(
     # the agent believes it is on a recorded forward move and that the plan goes through it
     i = int(np.flatnonzero(cat.action == FORWARD)[0])
     edge = agent._edge(i, i + 1)
-    agent.node, agent.path = i, [i, i + 1]
+    agent.node, agent.plan, agent.at = i, [i, i + 1], 0
     before = agent.to_goal.copy()
     assert world.step(FORWARD)  # blocked: the bumper fires
     agent.bumped()

@@ -233,8 +233,12 @@ class NavConfig:
     """loop closures: verified (scored, checked over aligned neighbours) or mutual (mutual
     nearest neighbours in feature space, the memory agent's: the ablation)"""
     execute: str = "closed"
-    """closed (re-localise every step, local controller toward a waypoint) or replay (the
-    path's recorded actions, open loop for `replay` steps: the ablation)"""
+    """closed (re-localise every step, the local controller toward a waypoint), edge
+    (re-localise every step, the recorded action of the located node's next edge) or replay
+    (the path's recorded actions, open loop for `replay` steps)"""
+    controller: str = "head"
+    """the local controller: head (the reach stage's, toward the path's nodes up to the
+    waypoint) or inverse (the checkpoint's inverse model toward the next node)"""
     candidates: int = 5
     """closure candidates are mutual k nearest neighbours in feature space ..."""
     closure_dist: float = 0.5
@@ -258,8 +262,9 @@ class NavConfig:
     """nearest frames scored when the agent re-localises globally"""
     track: int = 12
     """nodes of the current path (and the current node) tried first when re-localising"""
-    local_p: float = 0.5
-    """a node of the path is kept as the location if P(same place) is at least this"""
+    local_margin: float = 0.2
+    """the location stays on the path unless a node elsewhere has P(same place) this much
+    higher"""
     waypoint: int = 6
     """the waypoint is the farthest of the path's next this many nodes ..."""
     waypoint_p: float = 0.6

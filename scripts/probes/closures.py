@@ -62,7 +62,7 @@ def main() -> None:
     args = ap.parse_args()
     system = load_system(args.checkpoint)
     cat = load_catalog(args.data)
-    u = node_features(system, args.checkpoint, args.data, cat)
+    _, u = node_features(system, args.checkpoint, args.data, cat)
     scorer = SCORES[args.score](system, system.reach_heads)
     cfg = dataclasses.replace(NavConfig(), min_gap=20)
     pairs = candidates(u, cat.segment, args.candidates, args.stride, cfg.min_gap)

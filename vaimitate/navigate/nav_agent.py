@@ -1,24 +1,27 @@
-"""The `nav` agent (issue 9): plan on a graph of the exploration, act closed loop.
+"""The `nav` agent (issue 9): plan on a graph of the exploration, re-localise at every view.
 
-Per trial: the goal view is attached to up to ``goal_nodes`` nodes (its nearest frames in
-feature space, scored by P(same place) and checked over each node's neighbouring frames), and
-every node gets its path cost to the nearest of them (Dijkstra, once).
+Per trial: the goal view is attached to up to ``goal_nodes`` nodes (navigate/goal.py), and every
+node gets its path cost to the nearest of them (Dijkstra over the reversed graph, once).
 
 Per view:
-1. re-localise: first among the current path's next ``track`` nodes and the current node (the
-   best one with P(same place) >= ``local_p``), else globally: the best-scored of the view's
-   ``localise`` nearest frames;
+1. re-localise along the committed plan: the best-scored (P(same place)) of its next ``track``
+   nodes from where the last action should have led (from one node back when the action was
+   not the plan's), unless the best of the view's ``localise`` nearest frames scores
+   ``local_margin`` more; then, or when there is no plan, or after a bump, it replans from that
+   best frame. A node it replans from a third time gets dearer edges (``LOOP_PENALTY``): on
+   dev the agent otherwise cycled between two plans;
 2. stop when P(same place | view, goal) >= ``stop_p`` on ``stop_steps`` consecutive views and
    the node is at most ``stop_hops`` from a goal node;
-3. plan a cheapest path from the node; the waypoint is the farthest of its next ``waypoint``
-   nodes that the head marks reachable (P >= ``waypoint_p``), else the next node;
-4. act: the local controller's best movement action from the view toward the waypoint.
-   ``execute=replay`` (the ablation) replays the path's recorded actions instead.
+3. act (``execute``): closed, the local controller's best movement action, averaged over the
+   plan's nodes up to the waypoint (the farthest of the next ``waypoint`` that the head marks
+   reachable), or the inverse model toward the next node (``controller=inverse``); edge, the
+   located node's next recorded action; replay, the plan's recorded actions, ``replay`` at a
+   time, open loop.
 
-After a blocked move (the bumper, as the explorer had) the path's first forward edge is marked
-failed (cost inf for this trial), the costs are recomputed, and a forward action is swapped for
-the controller's better turn. No pose is ever read; ``trace`` (memory indices only, the memory
-agent's format) lets the evaluator explain a trial (diagnosis.py).
+After a blocked move (the bumper, as the explorer had) the plan's first forward edge is marked
+failed (cost ``FAILED`` for this trial), the costs are recomputed, and a forward action is
+swapped for the controller's better turn. No pose is ever read; ``trace`` (memory indices only,
+the memory agent's format) lets the evaluator explain a trial (diagnosis.py).
 """
 
 from __future__ import annotations
@@ -27,13 +30,13 @@ import hashlib
 from pathlib import Path
 
 import numpy as np
+import torch
 import torch.nn.functional as F
 
 from vaimitate.config import NOOP, ConfigError, NavConfig
 from vaimitate.data.frames import Catalog, MemoryFrames, load_catalog
 from vaimitate.data.validate import DatasetError
 from vaimitate.learn.fit import FitError
-from vaimitate.learn.reach import unit_features
 from vaimitate.learn.system import VARSystem
 from vaimitate.navigate.agents import STOP, _tensor, method_name
 from vaimitate.navigate.goal import attach_goal
@@ -43,6 +46,10 @@ from vaimitate.navigate.memory_agent import memory_folder
 from vaimitate.navigate.scores import SCORES, HeadScore
 
 FORWARD = 0
+PLAN_HOPS = 300
+"""the committed plan's length bound (the longest dev path is under 100 nodes)"""
+LOOP_PENALTY = 5.0
+"""added to a node's edges each time the agent replans from it a third time or more"""
 FAILED = 1e6
 """cost of an edge that was tried and blocked (finite: csgraph keeps it a path, at a price)"""
 
@@ -50,10 +57,19 @@ FAILED = 1e6
 class NavAgent:
     """See the module docstring."""
 
-    def __init__(self, system: VARSystem, scorer: HeadScore, graph: TopoMemory, cfg: NavConfig):
+    def __init__(
+        self,
+        system: VARSystem,
+        scorer: HeadScore,
+        graph: TopoMemory,
+        cfg: NavConfig,
+        phi: np.ndarray | None = None,
+    ):
+        """phi: (F, D) the nodes' φ (needed by ``controller=inverse`` only)."""
         self.system, self.scorer, self.memory, self.cfg = system, scorer, graph, cfg
         self.name = f"{method_name(system)}+nav"
         self.u = graph.feats  # (F, D) unit features of the nodes
+        self.phi = phi
         self.trace: list[dict] = []
         self.cost = graph.cost.copy()
 
@@ -66,7 +82,12 @@ class NavAgent:
         self._costs()
         self.rng, self.trace = rng, []
         self.node: int | None = None
-        self.path: list[int] = []
+        self.plan: list[int] = []  # the committed path, node first, until the next replan
+        self.at = 0  # the located node's index in it
+        self.visits: dict[int, int] = {}  # replans from each node, this trial
+        self.advanced = False  # the last action was the plan's next move ...
+        self.expect = 0  # ... so the robot should be at plan[expect]
+        self.path: list[int] = []  # plan[at:]
         self.hits, self.bump, self.queue = 0, False, []
 
     def bumped(self) -> None:
@@ -77,21 +98,25 @@ class NavAgent:
 
     def act(self, obs: np.ndarray) -> int:
         u = self._unit(obs)
-        if self.bump and self.node is not None:
-            self._fail_first_forward()
-        self.node = self._localise(u)
+        replan = self.bump or not self.plan
+        if self.bump and self.plan:
+            self._fail_first_forward(self.plan[self.at :])
+        self._localise(u, replan)
+        self.path = self.plan[self.at :]
         near_goal = float(self.scorer.near(u[None], self.u_goal[None])[0]) >= self.cfg.stop_p
         self.hits = self.hits + 1 if near_goal else 0
         if self.hits >= self.cfg.stop_steps and self.to_goal[self.node] <= self.cfg.stop_hops:
             self._log([])
             return STOP
-        self.path = self._walk(self.node, max(self.cfg.track, self.cfg.waypoint) + 1)
-        self._log(self.path)
+        self._log(self.path[: self.cfg.track + 1])
         action = self._choose(u)
         if self.bump and action == FORWARD:  # pushing on would be blocked again
             logits = self.scorer.action(u[None], self.u[self._waypoint(u)][None])[0]
             action = 1 if logits[1] >= logits[2] else 2
         self.bump = False
+        step = self._next_move(self.path)
+        self.advanced = step is not None and step[1] == action
+        self.expect = self.at + step[0] if self.advanced else self.at
         return action
 
     def _choose(self, u: np.ndarray) -> int:
@@ -103,15 +128,30 @@ class NavAgent:
             return int(self.rng.integers(0, 3))
         if len(self.path) < 2:  # no path from here: turn and look again
             return int(self.rng.integers(1, 3))
-        logits = self.scorer.action(u[None], self.u[self._waypoint(u)][None])[0]
-        logits[NOOP] = -np.inf  # a no-op never brings the waypoint closer
-        return int(np.argmax(logits))
+        if self.cfg.execute == "edge":  # the located node's next recorded action, every view
+            step = self._next_move(self.path)
+            return step[1] if step else int(self.rng.integers(1, 3))
+        if self.cfg.controller == "inverse":  # g(φ, φ_next): trained on consecutive frames
+            with torch.no_grad():
+                phi_next = torch.from_numpy(self.phi[self.path[1]])[None]
+                logits = self.system.inverse(self.phi_view, phi_next).float().numpy()
+            targets = [self.path[1]]
+        else:
+            targets = self._targets(u)
+            logits = self.scorer.action(np.repeat(u[None], len(targets), 0), self.u[targets])
+        # the mean of the controller's distributions toward every reachable node up to the
+        # waypoint: one target a few turns ahead is a coin flip between left and right (dev
+        # episode A oscillated), the path's nodes together agree
+        probs = np.exp(logits - logits.max(1, keepdims=True))
+        probs = (probs / probs.sum(1, keepdims=True)).mean(0)
+        probs[NOOP] = -1.0  # a no-op never brings the waypoint closer
+        return int(np.argmax(probs))
 
     # ---- parts ----------------------------------------------------------------------------
 
     def _unit(self, view: np.ndarray) -> np.ndarray:
-        phi = self.system.encode(_tensor(view))
-        return F.normalize(phi.float(), dim=-1)[0].cpu().numpy()
+        self.phi_view = self.system.encode(_tensor(view)).float()  # (1, D)
+        return F.normalize(self.phi_view, dim=-1)[0].cpu().numpy()
 
     def _costs(self) -> None:
         self.reverse = self.cost.T.tocsr()
@@ -121,36 +161,67 @@ class NavAgent:
         self.to_goal = reverse_memory.cost_to(np.asarray(self.goal_nodes))
         self._walker = reverse_memory
 
-    def _localise(self, u: np.ndarray) -> int:
+    def _localise(self, u: np.ndarray, replan: bool) -> None:
+        """Set ``node`` (and ``at``, its index in ``plan``), replanning when it is off the plan."""
         cfg = self.cfg
-        if self.node is not None:
-            local = list(dict.fromkeys([self.node, *self.path[1 : cfg.track + 1]]))
-            p = self.scorer.near(np.repeat(u[None], len(local), 0), self.u[local])
-            if p.max() >= cfg.local_p:
-                return int(local[int(np.argmax(p))])
         found = top_k(self.u @ u, cfg.localise)
         p = self.scorer.near(np.repeat(u[None], len(found), 0), self.u[found])
         # a node without a path to the goal is no use to plan from: the best one with a path
         p = np.where(np.isfinite(self.to_goal[found]), p, p - 1.0)
-        best = np.flatnonzero(p >= p.max() - 0.05)  # near-ties: the one closer to the goal
-        return int(found[best[np.argmin(self.to_goal[found[best]])]])
+        if not replan:
+            # tracking along the committed plan (a step back allowed): replanning at every view
+            # flipped between two plans on dev and the robot turned left and right in place
+            # an action along the plan's next edge moved the robot there: no step back (turning
+            # in place, the views before the turn matched as well and the agent spun)
+            lo = min(self.expect, len(self.plan) - 1) if self.advanced else max(0, self.at - 1)
+            window = self.plan[lo : lo + cfg.track + 1]
+            q = self.scorer.near(np.repeat(u[None], len(window), 0), self.u[window])
+            if q.max() >= p.max() - cfg.local_margin:
+                self.at = lo + int(np.argmax(q))
+                self.node = self.plan[self.at]
+                return
+        # the best match, not the cheapest of the near-best: that bias picked nodes 50° off
+        self.node = int(found[int(np.argmax(p))])
+        self.visits[self.node] = self.visits.get(self.node, 0) + 1
+        if self.visits[self.node] > 2:
+            # planned from here twice and back again: a loop (dev: a right turn, a closure, a
+            # left turn). Its edges cost more, so the next plan leaves by another way
+            lo, hi = self.cost.indptr[self.node], self.cost.indptr[self.node + 1]
+            self.cost.data[lo:hi] += LOOP_PENALTY
+            self._costs()
+        self.plan, self.at = self._walk(self.node, PLAN_HOPS), 0
 
     def _walk(self, node: int, hops: int) -> list[int]:
         """The next ``hops`` nodes of a cheapest path from ``node`` (``node`` first)."""
         return self._walker.walk(node, self.to_goal, hops)[1][: hops + 1]
 
-    def _waypoint(self, u: np.ndarray) -> int:
+    def _targets(self, u: np.ndarray) -> list[int]:
+        """The path's nodes up to the waypoint (the farthest of the next ``waypoint`` nodes
+        that the head marks reachable; the next node if none is), nearest first."""
         ahead = self.path[1 : self.cfg.waypoint + 1]
         if not ahead:
-            return self.path[0]
+            return [self.path[0]]
         p = self.scorer.reach(np.repeat(u[None], len(ahead), 0), self.u[ahead])
         ok = np.flatnonzero(p >= self.cfg.waypoint_p)
-        return int(ahead[ok[-1]]) if len(ok) else int(ahead[0])
+        last = int(ok[-1]) if len(ok) else 0
+        return [int(n) for n in ahead[: last + 1]]
+
+    def _waypoint(self, u: np.ndarray) -> int:
+        return self._targets(u)[-1]
 
     def _edge(self, a: int, b: int) -> int | None:
         lo, hi = self.cost.indptr[a], self.cost.indptr[a + 1]
         hit = np.flatnonzero(self.cost.indices[lo:hi] == b)
         return int(lo + hit[0]) if len(hit) else None
+
+    def _next_move(self, path: list[int]) -> tuple[int, int] | None:
+        """(index in ``path`` of the node the first recorded action leads to, that action),
+        same-place hops before it skipped; None if the path has no action."""
+        for k, (a, b) in enumerate(zip(path[:-1], path[1:], strict=False)):
+            e = self._edge(a, b)
+            if e is not None and self.memory.label[e] != SAME_PLACE:
+                return k + 1, int(self.memory.label[e])
+        return None
 
     def _recorded(self, path: list[int]) -> list[int]:
         out = []
@@ -160,8 +231,8 @@ class NavAgent:
                 out.append(int(self.memory.label[e]))
         return out
 
-    def _fail_first_forward(self) -> None:
-        for a, b in zip(self.path[:-1], self.path[1:], strict=False):
+    def _fail_first_forward(self, path: list[int]) -> None:
+        for a, b in zip(path[:-1], path[1:], strict=False):
             e = self._edge(a, b)
             if e is not None and self.memory.label[e] == FORWARD:
                 self.cost.data[e] = FAILED
@@ -172,13 +243,19 @@ class NavAgent:
         self.trace.append({"node": self.node, "plan": plan, "goal_nodes": self.goal_nodes})
 
 
-EXECUTE = ("closed", "replay")
+EXECUTE = ("closed", "edge", "replay")
 CLOSURES = ("verified", "mutual")
+CONTROLLERS = ("head", "inverse")
 
 
 def check_nav_config(cfg: NavConfig) -> None:
     """A ConfigError for a setting the agent cannot work with."""
-    for key, valid in (("score", tuple(SCORES)), ("closures", CLOSURES), ("execute", EXECUTE)):
+    for key, valid in (
+        ("score", tuple(SCORES)),
+        ("closures", CLOSURES),
+        ("execute", EXECUTE),
+        ("controller", CONTROLLERS),
+    ):
         if getattr(cfg, key) not in valid:
             raise ConfigError(
                 f"unknown nav.{key} '{getattr(cfg, key)}' (valid: {', '.join(valid)})"
@@ -196,7 +273,7 @@ def check_nav_config(cfg: NavConfig) -> None:
     ):
         if getattr(cfg, key) < 1:
             raise ConfigError(f"nav.{key} must be at least 1, got {getattr(cfg, key)}")
-    for key in ("closure_p", "local_p", "waypoint_p", "stop_p"):
+    for key in ("closure_p", "local_margin", "waypoint_p", "stop_p"):
         if not 0 <= getattr(cfg, key) <= 1:
             raise ConfigError(f"nav.{key} must be a probability in [0, 1], got {getattr(cfg, key)}")
     if cfg.window < 0 or cfg.min_gap < 0 or cfg.closure_cost <= 0 or cfg.stop_hops < 0:
@@ -205,23 +282,36 @@ def check_nav_config(cfg: NavConfig) -> None:
         )
 
 
-def node_features(system: VARSystem, checkpoint: Path, folder: Path, cat: Catalog) -> np.ndarray:
-    """(F, D) unit features of every frame, cached beside the shards by checkpoint and data."""
+def node_features(
+    system: VARSystem, checkpoint: Path, folder: Path, cat: Catalog
+) -> tuple[np.ndarray, np.ndarray]:
+    """(F, D) φ of every frame and (F, D) its unit features, φ cached beside the shards by
+    checkpoint and data (the inverse model reads φ, everything else the unit features)."""
     key = hashlib.sha256(Path(checkpoint).read_bytes())
     key.update(cat.fingerprint.encode())
-    cache = folder / ".cache" / f"nav-features-{key.hexdigest()[:16]}.npy"
+    cache = folder / ".cache" / f"nav-phi-{key.hexdigest()[:16]}.npy"
+    phi = None
     try:
-        u = np.load(cache)
-        if u.shape[0] == len(cat.action) and u.dtype == np.float32:
-            return u
+        phi = np.load(cache)
+        if phi.shape[0] != len(cat.action) or phi.dtype != np.float32:
+            phi = None
     except (OSError, ValueError, EOFError):
         pass
-    u = unit_features(system, MemoryFrames(cat, folder / ".cache").array)
-    cache.parent.mkdir(exist_ok=True)
-    tmp = cache.with_suffix(".tmp.npy")
-    np.save(tmp, u)
-    tmp.replace(cache)
-    return u
+    if phi is None:
+        frames = MemoryFrames(cat, folder / ".cache").array
+        with torch.no_grad():
+            phi = np.concatenate(
+                [
+                    system.encode(torch.from_numpy(frames[lo : lo + 2048])[:, None]).float().numpy()
+                    for lo in range(0, len(frames), 2048)
+                ]
+            )
+        cache.parent.mkdir(exist_ok=True)
+        tmp = cache.with_suffix(".tmp.npy")
+        np.save(tmp, phi)
+        tmp.replace(cache)
+    unit = phi / np.maximum(np.linalg.norm(phi, axis=1, keepdims=True), 1e-12)
+    return phi, unit.astype(np.float32)
 
 
 def make_nav_agent(system: VARSystem, checkpoint: Path, cfg: NavConfig) -> NavAgent:
@@ -237,6 +327,6 @@ def make_nav_agent(system: VARSystem, checkpoint: Path, cfg: NavConfig) -> NavAg
     cat = load_catalog(folder)
     if system.data_fingerprint and cat.fingerprint != system.data_fingerprint:
         raise DatasetError(f"{folder} is not the dataset checkpoint {checkpoint} was fit on")
-    u = node_features(system, checkpoint, folder, cat)
+    phi, u = node_features(system, checkpoint, folder, cat)
     scorer = SCORES[cfg.score](system, heads)
-    return NavAgent(system, scorer, build_graph(scorer, u, cat, folder, cfg), cfg)
+    return NavAgent(system, scorer, build_graph(scorer, u, cat, folder, cfg), cfg, phi)
