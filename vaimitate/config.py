@@ -209,7 +209,8 @@ class MemoryConfig:
     closure_dist: float = 0.5
     """... with a unit feature distance under this"""
     closure_cost: float = 20.0
-    """path cost of a loop closure (an action costs 1)"""
+    """path cost of a loop closure (an action costs 1): at 2, 9 of 10 dev trials followed a
+    wrong closure (about 7 % of them are wrong)"""
     goal_frames: int = 3
     """the goal is its k nearest memory frames"""
     localise: int = 3
@@ -232,10 +233,11 @@ class NavConfig:
     closures: str = "verified"
     """loop closures: verified (scored, checked over aligned neighbours) or mutual (mutual
     nearest neighbours in feature space, the memory agent's: the ablation)"""
-    execute: str = "closed"
-    """closed (re-localise every step, the local controller toward a waypoint), edge
-    (re-localise every step, the recorded action of the located node's next edge) or replay
-    (the path's recorded actions, open loop for `replay` steps)"""
+    execute: str = "replay"
+    """replay (the plan's recorded actions, `replay` at a time, re-localising at every view),
+    closed (the local controller toward a waypoint, every view) or edge (the located node's
+    next recorded action, every view). Chosen on dev.yaml: replay 3/10, closed 0/10, edge 0/10
+    (README, the nav results)"""
     controller: str = "head"
     """the local controller: head (the reach stage's, toward the path's nodes up to the
     waypoint) or inverse (the checkpoint's inverse model toward the next node)"""
@@ -252,8 +254,9 @@ class NavConfig:
     pair itself at least this"""
     max_closures: int = 100000
     """keep at most the best this many closures"""
-    closure_cost: float = 2.0
-    """path cost of a loop closure (an action costs 1)"""
+    closure_cost: float = 20.0
+    """path cost of a loop closure (an action costs 1): at 2, 9 of 10 dev trials followed a
+    wrong closure (about 7 % of them are wrong)"""
     goal_nodes: int = 5
     """the goal is attached to up to this many nodes (1 = the single best frame: the ablation)"""
     goal_candidates: int = 64
@@ -269,7 +272,7 @@ class NavConfig:
     """the waypoint is the farthest of the path's next this many nodes ..."""
     waypoint_p: float = 0.6
     """... that the head marks reachable with at least this P"""
-    stop_p: float = 0.7
+    stop_p: float = 0.4
     """stop when P(same place) of the view and the goal is at least this ..."""
     stop_steps: int = 2
     """... on this many consecutive views ..."""
