@@ -45,7 +45,11 @@ def row(folder: Path) -> dict:
 
 def main() -> None:
     root = Path(sys.argv[1] if len(sys.argv) > 1 else "results/nav")
-    rows = [row(f) for f in sorted(root.iterdir()) if (f / "summary.json").is_file()]
+    rows = [
+        row(f)
+        for f in sorted(root.iterdir())
+        if (f / "summary.json").is_file() and f.name.startswith("nav-")
+    ]
     head = [
         "Run",
         "Method",
