@@ -229,3 +229,23 @@ def test_bad_nav_and_reach_settings_are_one_line(
     )
     assert res.exit_code == 0, res.output
     assert load_system(old).reach_heads is not None
+
+
+def test_every_execution_mode_runs_a_trial_in_a_real_room(
+    world: World, tiny_checkpoints: dict[str, Path]
+) -> None:
+    from vaimitate.config import EvalConfig
+    from vaimitate.navigate.episodes import Episode
+    from vaimitate.navigate.trials import run_trial
+
+    system = load_system(tiny_checkpoints["ours"])
+    cfg = EvalConfig(max_steps=6, jitter_m=0.0, jitter_deg=0.0)
+    episode = Episode("R", (0.0, 0.0, 0.0), (1.0, 0.5, 1.5))
+    for execute in ("replay", "closed", "edge"):
+        for controller in ("head", "inverse"):
+            nav = NavConfig(execute=execute, controller=controller, stop_p=1.0)
+            agent = make_nav_agent(system, tiny_checkpoints["ours"], nav)
+            t = run_trial(world, agent, episode, 0, 0, cfg)
+            # it never stops (stop_p 1), so it acts max_steps times, and logs every view
+            assert t.steps == 6 and not t.stopped and len(agent.trace) == 6, (execute, t)
+            assert all(e["node"] is not None and e["goal_nodes"] for e in agent.trace)
