@@ -48,7 +48,7 @@ def main() -> None:
     rows = [
         row(f)
         for f in sorted(root.iterdir())
-        if (f / "summary.json").is_file() and f.name.startswith("nav-")
+        if (f / "trials.json").is_file() and f.name.startswith("nav-")
     ]
     head = [
         "Run",
