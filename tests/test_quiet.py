@@ -12,7 +12,8 @@ from lightning.pytorch.callbacks import TQDMProgressBar
 from vaimitate.learn.progress import EpochLine, epoch_line, progress_callbacks
 
 # the only other lines a fit may print: the device, why it stopped, a resume, the run folder
-EXPECTED = ("GPU available:", "`Trainer.fit` stopped:", "Restor", "run folder:")
+# the reach stage's one summary line is its own (learn/fit.py, reach_stage)
+EXPECTED = ("GPU available:", "`Trainer.fit` stopped:", "Restor", "reach stage:", "run folder:")
 
 
 def test_epoch_line_format() -> None:
