@@ -26,7 +26,7 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 
-from vaimitate.config import NOOP, ConfigError, ReachConfig, to_dict
+from vaimitate.config import NOOP, ConfigError, ReachConfig, from_dict, to_dict
 from vaimitate.data.datamodule import segment_spans, split_segments
 from vaimitate.data.frames import Catalog
 from vaimitate.models.reach import PairHeads, gap_bins
@@ -242,8 +242,6 @@ def save_heads(ckpt_path: Path, heads: PairHeads, cfg: ReachConfig, report: dict
 
 def load_heads(ckpt: dict[str, Any], dim: int) -> tuple[PairHeads, ReachConfig] | None:
     """The heads a checkpoint dict carries, or None (a checkpoint from before the stage)."""
-    from vaimitate.config import from_dict
-
     blob = ckpt.get("reach")
     if not blob:
         return None

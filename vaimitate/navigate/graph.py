@@ -29,7 +29,7 @@ import torch
 
 from vaimitate.config import NavConfig
 from vaimitate.data.frames import Catalog
-from vaimitate.navigate.memory import TopoMemory, mutual_neighbours
+from vaimitate.navigate.memory import TopoMemory, load_pairs, mutual_neighbours
 from vaimitate.navigate.scores import HeadScore
 
 
@@ -105,23 +105,13 @@ def cache_key(u: np.ndarray, scorer: HeadScore, cfg: NavConfig) -> str:
     return key.hexdigest()[:16]
 
 
-def load_cached(path: Path) -> np.ndarray | None:
-    """Cached (E, 2) closures, or None when missing or damaged (then it is rebuilt)."""
-    try:
-        pairs = np.load(path)
-    except (OSError, ValueError, EOFError):
-        return None
-    ok = pairs.ndim == 2 and pairs.shape[1] == 2 and np.issubdtype(pairs.dtype, np.integer)
-    return pairs if ok else None
-
-
 def build_graph(
     scorer: HeadScore, u: np.ndarray, cat: Catalog, folder: Path, cfg: NavConfig
 ) -> TopoMemory:
     """The graph over ``folder``'s frames (u: their (F, D) unit features), closures cached in
     ``folder/.cache``."""
     cache = folder / ".cache" / f"nav-closures-{cache_key(u, scorer, cfg)}.npy"
-    pairs = load_cached(cache)
+    pairs = load_pairs(cache)
     if pairs is None:
         if cfg.closures == "mutual":  # step 1 alone
             pairs = mutual_neighbours(u, cat.segment, cfg.candidates, cfg.closure_dist, cfg.min_gap)

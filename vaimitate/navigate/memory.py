@@ -70,6 +70,17 @@ def mutual_neighbours(
     return torch.stack([i[keep], j[keep]], dim=1).numpy()
 
 
+def load_pairs(path: Path) -> np.ndarray | None:
+    """Cached (E, 2) node pairs (loop closures), or None when there is no usable cache (a
+    missing, truncated or damaged one is rebuilt by the caller)."""
+    try:
+        pairs = np.load(path)
+    except (OSError, ValueError, EOFError):  # missing, truncated or not an .npy file
+        return None
+    ok = pairs.ndim == 2 and pairs.shape[1] == 2 and np.issubdtype(pairs.dtype, np.integer)
+    return pairs if ok else None
+
+
 def top_k(sim: np.ndarray, k: int) -> np.ndarray:
     """sim: (F,) similarities -> (k,) indices of the largest, largest first."""
     top = np.argpartition(-sim, k)[:k] if k < len(sim) else np.arange(len(sim))

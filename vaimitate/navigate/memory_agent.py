@@ -35,7 +35,7 @@ from vaimitate.data.validate import DatasetError
 from vaimitate.learn.reach import unit_features
 from vaimitate.learn.system import VARSystem
 from vaimitate.navigate.agents import STOP, Stopper, _tensor, method_name
-from vaimitate.navigate.memory import TopoMemory, mutual_neighbours, top_k
+from vaimitate.navigate.memory import TopoMemory, load_pairs, mutual_neighbours, top_k
 
 
 def check_memory_config(cfg: MemoryConfig) -> None:
@@ -62,16 +62,6 @@ def memory_folder(checkpoint: Path, cfg: MemoryConfig) -> Path:
     )
 
 
-def _cached_pairs(cache: Path) -> np.ndarray | None:
-    """The cached closures, or None when there is no usable cache (a damaged one is rebuilt)."""
-    try:
-        pairs = np.load(cache)
-    except (OSError, ValueError, EOFError):  # missing, truncated or not an .npy file
-        return None
-    ok = pairs.ndim == 2 and pairs.shape[1] == 2 and np.issubdtype(pairs.dtype, np.integer)
-    return pairs if ok else None
-
-
 def build_memory(system: VARSystem, folder: Path, cfg: MemoryConfig) -> TopoMemory:
     """The graph of ``folder``'s frames under ``system``'s features; the loop closures (the
     slow part: F² similarities) are cached next to the shards, keyed by the features."""
@@ -85,7 +75,7 @@ def build_memory(system: VARSystem, folder: Path, cfg: MemoryConfig) -> TopoMemo
     key = hashlib.sha256(feats.tobytes())
     key.update(f"{cfg.neighbours}:{cfg.closure_dist}".encode())
     cache = folder / ".cache" / f"closures-{key.hexdigest()[:16]}.npy"
-    pairs = _cached_pairs(cache)
+    pairs = load_pairs(cache)
     if pairs is None:
         pairs = mutual_neighbours(feats, cat.segment, cfg.neighbours, cfg.closure_dist, min_gap=10)
         cache.parent.mkdir(exist_ok=True)

@@ -87,12 +87,16 @@ class NavAgent:
         self.visits: dict[int, int] = {}  # replans from each node, this trial
         self.advanced = False  # the last action was the plan's next move ...
         self.expect = 0  # ... so the robot should be at plan[expect]
-        self.path: list[int] = []  # plan[at:]
         self.hits, self.bump, self.queue = 0, False, []
 
     def bumped(self) -> None:
         """The last move was blocked (called by the trial loop)."""
         self.bump = True
+
+    @property
+    def path(self) -> list[int]:
+        """The rest of the committed plan, from the located node on."""
+        return self.plan[self.at :]
 
     # ---- per view -------------------------------------------------------------------------
 
@@ -102,7 +106,6 @@ class NavAgent:
         if self.bump and self.plan:
             self._fail_first_forward(self.plan[self.at :])
         self._localise(u, replan)
-        self.path = self.plan[self.at :]
         near_goal = float(self.scorer.near(u[None], self.u_goal[None])[0]) >= self.cfg.stop_p
         self.hits = self.hits + 1 if near_goal else 0
         if self.hits >= self.cfg.stop_steps and self.to_goal[self.node] <= self.cfg.stop_hops:

@@ -1,0 +1,132 @@
+"""`evaluate`'s configs: the trials and the graph agents (re-exported by ``vaimitate.config``)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+
+@dataclass(frozen=True)
+class MemoryConfig:
+    """The `memory` agent (navigate/memory_agent.py; not in the paper)."""
+
+    data: str = ""
+    """exploration dataset it remembers ("" = the one the checkpoint was fit on)"""
+    neighbours: int = 5
+    """loop closures join frames that are mutual k nearest neighbours ..."""
+    closure_dist: float = 0.5
+    """... with a unit feature distance under this"""
+    closure_cost: float = 20.0
+    """path cost of a loop closure (an action costs 1): at 2, 9 of 10 dev trials followed a
+    wrong closure (about 7 % of them are wrong)"""
+    goal_frames: int = 3
+    """the goal is its k nearest memory frames"""
+    localise: int = 3
+    """a view is localised on the cheapest-to-goal of its k nearest frames"""
+    replay: int = 5
+    """recorded actions of a plan replayed before localising again"""
+    track: int = 200
+    """keep the node a plan arrived at while it is among the view's k nearest frames"""
+
+
+@dataclass(frozen=True)
+class NavConfig:
+    """The `nav` agent (navigate/nav_agent.py, navigate/graph.py; issue 9). Tuned on dev.yaml."""
+
+    data: str = ""
+    """exploration dataset it plans on ("" = the one the checkpoint was fit on)"""
+    score: str = "head"
+    """what scores pairs of views: head (the checkpoint's reachability head) or feature (unit
+    feature distance against the stop threshold: the ablation without the head)"""
+    closures: str = "verified"
+    """loop closures: verified (scored, checked over aligned neighbours) or mutual (mutual
+    nearest neighbours in feature space, the memory agent's: the ablation)"""
+    execute: str = "replay"
+    """replay (the plan's recorded actions, `replay` at a time, re-localising at every view),
+    closed (the local controller toward a waypoint, every view) or edge (the located node's
+    next recorded action, every view). Chosen on dev.yaml: replay 3/10, closed 0/10, edge 0/10
+    (README, the nav results)"""
+    controller: str = "head"
+    """the local controller: head (the reach stage's, toward the path's nodes up to the
+    waypoint) or inverse (the checkpoint's inverse model toward the next node)"""
+    candidates: int = 5
+    """closure candidates are mutual k nearest neighbours in feature space ..."""
+    closure_dist: float = 0.5
+    """... closer than this unit distance"""
+    min_gap: int = 10
+    """frames of one segment closer than this in time are never closure candidates"""
+    window: int = 2
+    """closure check: the median over aligned frames -window..window around both"""
+    closure_p: float = 0.5
+    """a closure needs P(reachable) of its aligned pairs (median) and P(same place) of the
+    pair itself at least this"""
+    max_closures: int = 100000
+    """keep at most the best this many closures"""
+    closure_cost: float = 20.0
+    """path cost of a loop closure (an action costs 1): at 2, 9 of 10 dev trials followed a
+    wrong closure (about 7 % of them are wrong)"""
+    goal_nodes: int = 5
+    """the goal is attached to up to this many nodes (1 = the single best frame: the ablation)"""
+    goal_candidates: int = 64
+    """nearest frames in feature space that are scored as goal nodes"""
+    localise: int = 32
+    """nearest frames scored when the agent re-localises globally"""
+    track: int = 12
+    """nodes of the current path (and the current node) tried first when re-localising"""
+    local_margin: float = 0.2
+    """the location stays on the path unless a node elsewhere has P(same place) this much
+    higher"""
+    waypoint: int = 6
+    """the waypoint is the farthest of the path's next this many nodes ..."""
+    waypoint_p: float = 0.6
+    """... that the head marks reachable with at least this P"""
+    stop_p: float = 0.4
+    """stop when P(same place) of the view and the goal is at least this ..."""
+    stop_steps: int = 2
+    """... on this many consecutive views ..."""
+    stop_hops: float = 4.0
+    """... and the located node is at most this path cost from a goal node"""
+    replay: int = 5
+    """execute=replay: recorded actions replayed before localising again"""
+
+
+@dataclass(frozen=True)
+class EvalConfig:
+    episodes: str = "default"
+    """episodes file: a name under configs/evaluate/episodes/ or a path to a YAML file"""
+    trials: int = 5
+    """trials per spawn point"""
+    max_steps: int = 150
+    """a trial that has not stopped after this many actions fails"""
+    success_m: float = 0.5
+    """a stop within this distance of the goal position ..."""
+    success_deg: float = 45.0
+    """... and this heading error succeeds"""
+    min_path: int = 20
+    """fewest actions from an episode's start into its goal region (episode check)"""
+    max_path: int = 40
+    """most actions from an episode's start into its goal region (episode check)"""
+    min_landmark_pixels: int = 150
+    """a landmark counts as visible in a view from this many pixels (overlap check)"""
+    overlap: str = "forbid"
+    """episode check: forbid a landmark in both the start and the goal view, or allow it"""
+    jitter_m: float = 0.05
+    """standard deviation of the start position jitter of a trial"""
+    jitter_deg: float = 5.0
+    """half-width of the uniform start heading jitter of a trial"""
+    policy: str = "sample"
+    """sample actions from the policy's softmax, or take the greedy argmax"""
+    lstm_reset: int = 0
+    """policy agents: a fresh LSTM state every this many steps (0 = never; training windows
+    start from a zero state every `window` steps)"""
+    after_bump: str = "keep"
+    """policy agents after a blocked move: keep, forget-prev (previous action = none) or reset
+    (also a fresh LSTM state)"""
+    stop_threshold: float | None = None
+    """stop threshold for every agent (a unit distance in (0, 2]); None keeps each checkpoint's
+    calibrated one (for threshold sweeps: ``--set stop_threshold=0.7``)"""
+    seed: int = 0
+    """base seed; trial k of episode e uses (seed, e, k)"""
+    memory: MemoryConfig = field(default_factory=MemoryConfig)
+    """the `memory` agent"""
+    nav: NavConfig = field(default_factory=NavConfig)
+    """the `nav` agent"""

@@ -1,0 +1,118 @@
+"""`fit`'s configs: the main fit and its reach stage (re-exported by ``vaimitate.config``)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+
+@dataclass(frozen=True)
+class ReachConfig:
+    """`fit`'s last stage: heads on frozen features for the `nav` agent (learn/reach.py)."""
+
+    enabled: bool = True
+    """train the reachability head and the local controller after the main fit"""
+    steps: int = 4000
+    """optimiser steps (batches of pairs)"""
+    batch_size: int = 512
+    """pairs per batch"""
+    lr: float = 1e-3
+    """Adam learning rate"""
+    hidden: int = 256
+    """hidden width of both heads"""
+    near: int = 2
+    """pairs at most this many actions apart are "the same place" (bin 0)"""
+    reach: int = 5
+    """... at most this many are "reachable" (bins 0-1)"""
+    max_gap: int = 10
+    """positives are drawn at gaps 0..max_gap of one segment (bins 0-2)"""
+    far_gap: int = 60
+    """same-segment pairs at least this far apart are far (bin 3) ..."""
+    far_weight: float = 0.2
+    """... with this loss weight: a random walk in a small room comes back, so they are not
+    sure negatives (other segments' frames are far with weight 1)"""
+    controller_gap: int = 4
+    """the local controller learns the first movement action toward frames 1..this ahead"""
+
+
+@dataclass(frozen=True)
+class FitConfig:
+    model: str = "ours"
+    """ours (view-action forward model), zsi (conventional forward model), inverse (Nair et al.)"""
+    fusion: str = "concat"
+    """how the action map joins the state map after conv2: concat or gated"""
+    loss: str = "ntuple"
+    """forward loss: regression (C-R), triplet (C-T) or ntuple (C-N)"""
+    dim: int = 256
+    """feature size D of phi(s)"""
+    window: int = 20
+    """transitions per training window; the goal is the window's last frame"""
+    goal: str = "last"
+    """goal relabelling: last (the window's last frame, as the paper); no other strategy yet"""
+    batch_size: int = 16
+    """windows per batch"""
+    val_fraction: float = 0.1
+    """share of segments held out for validation (split by segment, deterministic for a seed)"""
+    max_epochs: int = 10
+    """training epochs"""
+    lr: float = 1e-3
+    """Adam learning rate (the paper: 1e-4; with PyTorch's default init every model then stayed at
+    the class prior for 10 epochs; not re-measured since the He init and centred input)"""
+    grad_clip: float = 40.0
+    """gradient-norm clip"""
+    beta: float = 0.1
+    """weight of the forward loss; the inverse loss gets 1 - beta (eq. 11)"""
+    eta: float = 0.1
+    """weight of the consistency loss (eq. 10)"""
+    action_weight: float = 1.0
+    """weight of the policy's action cross-entropy"""
+    gamma_t: float = 1.0
+    """weight of the triplet term in L_F (C-T)"""
+    margin: float = 3e-5
+    """triplet margin m"""
+    gamma_n: float = 0.001
+    """weight of the N-tuple term in L_F (C-N)"""
+    consistency_units: str = "mean"
+    """L_C's distance: mean (per feature, ‖·‖²/D, as L_FR) or sum (over D: the paper's eq. 10,
+    D times stronger, so L_C trains the policy through the forward model)"""
+    policy_net: str = "lstm"
+    """the policy network: lstm (the paper's) or mlp (memoryless: one view and the goal; an
+    LSTM can read the previous action off consecutive views and copy it)"""
+    prev_action: str = "keep"
+    """the policy's previous-action input: keep, dropout (zeroed with prev_dropout in training;
+    kept at test) or none (always zero: no copy shortcut)"""
+    prev_dropout: float = 0.5
+    """prev_action=dropout: the chance that a training step's previous action is zeroed"""
+    goal_horizon: int = 0
+    """training goals: 0 = the window's last frame (the paper); K >= window = a frame h ~ U[T, K]
+    steps after the window's first frame, so step t sees a goal h - t away (up to K)"""
+    detach_target: bool = False
+    """stop gradients through the targets phi(s_t+1) (ICM does not)"""
+    stop_pairs: str = "pose"
+    """how validation frame pairs are labelled near/far for the stop threshold: pose (within
+    stop_m and stop_deg) or steps (1 step apart / 10+ steps apart) (learn/threshold.py)"""
+    stop_m: float = 0.5
+    """pose labels: pairs closer than this are near (keep it evaluate's success_m)"""
+    stop_deg: float = 45.0
+    """pose labels: and whose headings differ by less than this (evaluate's success_deg)"""
+    stop_rule: str = "far-rate"
+    """how the stop threshold is cut from the labelled pairs: far-rate or youden
+    (learn/threshold.py)"""
+    stop_far_rate: float = 0.01
+    """far-rate: the share of far validation pairs allowed under the threshold"""
+    seed: int = 0
+    """seed for the split, the window order and the weights"""
+    num_workers: int = 0
+    """DataLoader workers (0 is fastest with frames in RAM on 2 cores)"""
+    in_memory: str = "auto"
+    """hold greyscale frames in RAM: auto (if they fit), always, never (read shards per window)"""
+    precision: str = "32-true"
+    """Lightning precision: 32-true or bf16-mixed"""
+    log_every: int = 10
+    """log metrics every N optimiser steps"""
+    limit_train_batches: float = 1.0
+    """fraction (or count, if > 1) of training batches per epoch"""
+    compile: bool = False
+    """torch.compile the loss computation, networks included (on CPU it needs a C compiler;
+    bench/bench_fit.py measures it)"""
+    reach: ReachConfig = field(default_factory=ReachConfig)
+    """the reachability / local-controller stage (for the `nav` agent)"""
