@@ -14,7 +14,7 @@ from vaimitate.cli import app
 from vaimitate.config import EvalConfig
 from vaimitate.navigate.diagnosis import GraphTruth, diagnose, pose_error
 from vaimitate.navigate.memory import TopoMemory
-from vaimitate.navigate.trials import CAUSES, Trial, failures
+from vaimitate.navigate.trials import CAUSES, SPIN_STEPS, Trial, failures
 
 CFG = EvalConfig()  # success region: 0.5 m, 45°
 GOAL = (0.0, 0.0, 0.0)
@@ -106,6 +106,26 @@ def test_a_followed_wrong_closure_and_a_mis_localised_goal() -> None:
     assert [g["node"] for g in d["goal_nodes"]] == [1, 2]
 
 
+def test_turning_in_place_for_two_full_turns_is_a_spin() -> None:
+    still = [[1.0, 0, math.radians(15 * k)] for k in range(SPIN_STEPS + 1)]
+    d = diagnose(make_trial([[2.0, 0, 0], *still], stopped=False), GOAL, CFG)
+    assert d["cause"] == "spun in place"
+    # one action short of it, or a move in between: it timed out
+    short = [[2.0, 0, 0], *still[:-1]]
+    assert diagnose(make_trial(short, stopped=False), GOAL, CFG)["cause"] == "timed out"
+    moved = [*still[:20], [1.1, 0, 0], *still[20:]]
+    assert diagnose(make_trial(moved, stopped=False), GOAL, CFG)["cause"] == "timed out"
+
+
+def test_a_followed_closure_under_a_metre_off_is_listed_but_no_cause() -> None:
+    poses = np.array([[3, 0, 0], [3.6, 0, 0], [0, 0, 0]], np.float32)  # 0 ~ 1 is 0.6 m off
+    truth = GraphTruth(poses, np.array([[0, 1]]))
+    traj = [[3.0, 0, 0], [3.0, 0.1, 0], [3.0, 0.2, 0]]
+    trace = [entry(0, [0, 1, 2], goals=[2]), entry(1, goals=[2]), entry(1, goals=[2])]
+    d = diagnose(make_trial(traj, stopped=False), GOAL, CFG, trace, truth)
+    assert [w["to"] for w in d["wrong_edges"]] == [1] and d["cause"] == "timed out"
+
+
 def test_walk_shows_the_closure_hops_that_plan_hides() -> None:
     action = np.array([0, 0, 0, -1, 1, 1, 1, -1])
     mem = TopoMemory.build(np.eye(8, dtype=np.float32), action, np.array([[3, 4]]), 5.0)
@@ -120,7 +140,7 @@ def test_failure_table_counts_each_cause() -> None:
     plain = make_trial([[2.0, 0, 0], [1.0, 0, 0]], stopped=True)  # no diagnosis: its outcome
     md, rows = failures([lost, plain])
     assert md.splitlines()[0] == "| Method | " + " | ".join(c.capitalize() for c in CAUSES) + " |"
-    assert "| M | 0/2 | 0/2 | 1/2 | 0/2 | 0/2 | 1/2 | 0/2 |" in md
+    assert "| M | 0/2 | 0/2 | 1/2 | 0/2 | 0/2 | 0/2 | 1/2 | 0/2 |" in md
     assert rows[0]["lost on the way"] == rows[0]["stopped early"] == 1 and rows[0]["trials"] == 2
 
 

@@ -25,6 +25,7 @@ from vaimitate.sim.camera import to_model_view
 from vaimitate.sim.world import World
 
 runner = CliRunner()
+CONTROL = ("head", "inverse")
 SPANS = np.array([[0, 9], [10, 19]])  # two segments: frames 0-9 and 10-29
 
 
@@ -241,11 +242,31 @@ def test_every_execution_mode_runs_a_trial_in_a_real_room(
     system = load_system(tiny_checkpoints["ours"])
     cfg = EvalConfig(max_steps=6, jitter_m=0.0, jitter_deg=0.0)
     episode = Episode("R", (0.0, 0.0, 0.0), (1.0, 0.5, 1.5))
-    for execute in ("replay", "closed", "edge"):
-        for controller in ("head", "inverse"):
-            nav = NavConfig(execute=execute, controller=controller, stop_p=1.0)
-            agent = make_nav_agent(system, tiny_checkpoints["ours"], nav)
-            t = run_trial(world, agent, episode, 0, 0, cfg)
-            # it never stops (stop_p 1), so it acts max_steps times, and logs every view
-            assert t.steps == 6 and not t.stopped and len(agent.trace) == 6, (execute, t)
-            assert all(e["node"] is not None and e["goal_nodes"] for e in agent.trace)
+    modes = [{"execute": e, "controller": c} for e in ("replay", "closed", "edge") for c in CONTROL]
+    for mode in [*modes, {"execute": "macro"}, {"localiser": "filter"}]:
+        agent = make_nav_agent(system, tiny_checkpoints["ours"], NavConfig(**mode, stop_p=1.0))
+        t = run_trial(world, agent, episode, 0, 0, cfg)
+        # it never stops (stop_p 1), so it acts max_steps times, and logs every view
+        assert t.steps == 6 and not t.stopped and len(agent.trace) == 6, (mode, t)
+        assert all(e["node"] is not None and e["goal_nodes"] for e in agent.trace)
+
+
+def test_a_macro_chunk_is_the_plan_with_its_turns_cancelled(
+    tiny_checkpoints: dict[str, Path],
+) -> None:
+    from vaimitate.navigate.macros import compress
+
+    system = load_system(tiny_checkpoints["ours"])
+    agent = make_nav_agent(system, tiny_checkpoints["ours"], NavConfig(execute="macro", replay=3))
+    agent.goal_nodes, agent.cost = [len(agent.u) - 2], agent.memory.cost.copy()
+    agent._costs()
+    start = int(np.flatnonzero(np.isfinite(agent.to_goal) & (agent.to_goal > 30))[0])
+    path = agent._walk(start, 300)
+    actions, edges, end = agent._macro(path)
+    recorded = agent._recorded(path[: end + 1])
+    assert actions == compress(recorded, agent.full_turn) and recorded.count(FORWARD) == 3
+    assert len(actions) <= len(recorded) and len(edges) == len(actions)
+    # each forward carries its own edge, which leads along the path
+    forward = [e for a, e in zip(actions, edges, strict=True) if a == FORWARD]
+    assert None not in forward and all(agent.memory.label[e] == FORWARD for e in forward)
+    assert agent.cost.indices[forward[-1]] == path[end]

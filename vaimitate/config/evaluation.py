@@ -81,12 +81,32 @@ class NavConfig:
     """... that the head marks reachable with at least this P"""
     stop_p: float = 0.4
     """stop when P(same place) of the view and the goal is at least this ..."""
+    stop_score: str = "near"
+    """... the score the stop reads: near (P(same place), gap <= reach.near actions) or reach
+    (P(reachable), gap <= reach.reach actions: the success region is 0.5 m, 5 moves)"""
     stop_steps: int = 2
     """... on this many consecutive views ..."""
     stop_hops: float = 4.0
     """... and the located node is at most this path cost from a goal node"""
     replay: int = 5
     """execute=replay: recorded actions replayed before localising again"""
+    localiser: str = "track"
+    """track (one node per view: along the committed plan, else globally) or filter (a belief
+    over the nodes carried by the actions, actions by the believed nodes' vote;
+    navigate/filter_agent.py)"""
+    filter_spread: float = 0.3
+    """localiser=filter: share of a node's belief moved to its loop closures before a move"""
+    filter_stay: float = 0.2
+    """... share it keeps when the graph has no edge from it for the action taken"""
+    filter_floor: float = 0.02
+    """... the view's likelihood at a node away from its nearest (P(same place) is added
+    there)"""
+    filter_reseed: float = 0.05
+    """... share of the belief taken from the view alone at every step (recovery)"""
+    filter_top: int = 64
+    """... the view's nearest nodes scored by the head"""
+    vote: int = 32
+    """... the most believed nodes that vote for the next action"""
 
 
 @dataclass(frozen=True)

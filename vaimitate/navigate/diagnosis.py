@@ -12,7 +12,9 @@ folder). ``graph_truths`` loads that dataset's recorded poses (``catalog.pose``)
 also gets ``goal_nodes`` ([{"node", "m", "deg"}]: the goal's matched frames against the goal
 pose), ``goal_localised``, ``nodes`` (believed node per view), ``node_error`` ([m, deg] or None
 per view: that node's recorded pose against the true pose), ``node_error_mean_m``,
-``lost_share`` (share of views with a node over ``LOST_M`` off) and ``wrong_edges``
+``lost_share`` (share of views with a node over ``LOST_M`` off), ``goal_p`` ([P(same place),
+P(reachable)] of each view and the goal, as the agent scored them, or None), ``to_goal`` (the
+believed node's path cost to the goal per view, or None) and ``wrong_edges``
 ([{"step", "from", "to", "m", "deg"}]: wrong closures it followed).
 
 A loop closure is wrong when its two frames were recorded more than ``CLOSURE_M`` or
@@ -23,17 +25,20 @@ Causes, the first rule that holds (earliest in the causal chain first):
 1. success: the trial succeeded.
 2. goal mis-localised: no goal node was recorded within the success region of the goal pose
    (``success_m``, ``success_deg``): every plan led elsewhere from the first view on.
-3. wrong edge taken: a plan crossed a wrong closure and the agent followed it: before its next
-   plan it believed it was at a node beyond the closure. It comes before "lost" because a
-   followed wrong closure puts the believed node far off by itself.
+3. wrong edge taken: a plan crossed a wrong closure more than ``LOST_M`` apart and the agent
+   followed it: before its next plan it believed it was at a node beyond the closure. It comes
+   before "lost" because such a closure puts the believed node far off by itself. A followed
+   closure 0.5-1 m apart is listed in ``wrong_edges`` but is no cause: on dev most of them
+   were, and those trials failed by spinning in place with the node 0.2 m off.
 4. lost on the way: the believed node was more than ``LOST_M`` from the true position at more
    than ``LOST_SHARE`` of the views where it had one (position only: the views of a turn in
    place share a position, and one heading off by 90° is no sign of being lost).
 5. passed without stopping: it was in the success region at some step but did not stop there.
-6. stopped early: it stopped outside the region, never having been in it.
-7. timed out: everything else (``max_steps`` actions, never in the region).
+6. spun in place: ``SPIN_STEPS`` consecutive actions without moving (trials.py).
+7. stopped early: it stopped outside the region, never having been in it.
+8. timed out: everything else (``max_steps`` actions, never in the region).
 
-Rules 2-4 need a trace; other agents get 1 and 5-7 (``Trial.outcome``).
+Rules 2-4 need a trace; other agents get 1 and 5-8 (``Trial.outcome``).
 """
 
 from __future__ import annotations
@@ -149,6 +154,8 @@ def _graph_part(
         ],
         "goal_localised": bool(near.any()) if goals else None,
         "nodes": nodes,
+        "goal_p": [e.get("goal_p") for e in trace],
+        "to_goal": [e.get("to_goal") for e in trace],
         "node_error": error,
         "node_error_mean_m": round(float(np.mean(known)), 3) if known else None,
         "lost_share": round(float(np.mean(np.array(known) > LOST_M)), 3) if known else None,
@@ -182,7 +189,7 @@ def diagnose(
             pass
         elif out["goal_localised"] is False:
             cause = "goal mis-localised"
-        elif out["wrong_edges"]:
+        elif any(w["m"] > LOST_M for w in out["wrong_edges"]):
             cause = "wrong edge taken"
         elif out["lost_share"] is not None and out["lost_share"] > LOST_SHARE:
             cause = "lost on the way"

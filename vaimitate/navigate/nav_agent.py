@@ -41,6 +41,7 @@ from vaimitate.learn.system import VARSystem
 from vaimitate.navigate.agents import STOP, _tensor, method_name
 from vaimitate.navigate.goal import attach_goal
 from vaimitate.navigate.graph import build_graph
+from vaimitate.navigate.macros import net_turn
 from vaimitate.navigate.memory import SAME_PLACE, TopoMemory, top_k
 from vaimitate.navigate.memory_agent import memory_folder
 from vaimitate.navigate.scores import SCORES, HeadScore
@@ -72,6 +73,8 @@ class NavAgent:
         self.phi = phi
         self.trace: list[dict] = []
         self.cost = graph.cost.copy()
+        turn = float((system.env or {}).get("config", {}).get("turn_step_deg", 15.0))
+        self.full_turn = max(1, round(360.0 / turn))  # turns of one kind in a full circle
 
     # ---- per trial ------------------------------------------------------------------------
 
@@ -88,6 +91,9 @@ class NavAgent:
         self.advanced = False  # the last action was the plan's next move ...
         self.expect = 0  # ... so the robot should be at plan[expect]
         self.hits, self.bump, self.queue = 0, False, []
+        self.goal_p = (0.0, 0.0)  # P(same place), P(reachable) of the last view and the goal
+        self.edges: list[int | None] = []  # execute=macro: each queued action's forward edge
+        self.moving: int | None = None  # ... the forward edge the last action followed
 
     def bumped(self) -> None:
         """The last move was blocked (called by the trial loop)."""
@@ -101,14 +107,15 @@ class NavAgent:
     # ---- per view -------------------------------------------------------------------------
 
     def act(self, obs: np.ndarray) -> int:
+        if self.cfg.execute == "macro":
+            return self._act_macro(self._unit(obs))
         u = self._unit(obs)
         replan = self.bump or not self.plan
         if self.bump and self.plan:
             self._fail_first_forward(self.plan[self.at :])
         self._localise(u, replan)
-        near_goal = float(self.scorer.near(u[None], self.u_goal[None])[0]) >= self.cfg.stop_p
-        self.hits = self.hits + 1 if near_goal else 0
-        if self.hits >= self.cfg.stop_steps and self.to_goal[self.node] <= self.cfg.stop_hops:
+        self._goal_score(u)
+        if self._at_goal():
             self._log([])
             return STOP
         self._log(self.path[: self.cfg.track + 1])
@@ -121,6 +128,59 @@ class NavAgent:
         self.advanced = step is not None and step[1] == action
         self.expect = self.at + step[0] if self.advanced else self.at
         return action
+
+    def _act_macro(self, u: np.ndarray) -> int:
+        """execute=macro: the plan's recorded actions up to its ``replay``-th forward move,
+        turns between moves reduced to their net turn, run without re-localising; then
+        re-localise (along the plan) and take the next chunk. On dev the agents that
+        re-localised between turns spun in place for 100+ steps: at one place the nodes of
+        different segments have path costs 20+ apart (sparse closures), and each turn's view
+        found a node whose plan turned back. A turn moves nothing, so its view cannot say a
+        plan was wrong; a forward move's can."""
+        if self.bump:
+            self._fail_blocked(u)
+            self.queue = []
+        if not self.queue or self._goal_score(u):  # near the goal: where exactly, now
+            self._localise(u, self.bump or not self.plan or not self.advanced)
+            self.queue, self.edges, end = self._macro(self.path)
+            self.advanced, self.expect = bool(self.queue), self.at + end
+        if self._at_goal():
+            self._log([])
+            return STOP
+        self._log(self.path[: self.cfg.track + 1])
+        if self.queue:
+            action, self.moving = self.queue.pop(0), self.edges.pop(0)
+        else:  # no path from here: turn and look again
+            action, self.moving = int(self.rng.integers(1, 3)), None
+        if self.bump and action == FORWARD:  # pushing on would be blocked again
+            action, self.moving, self.queue, self.edges = int(self.rng.integers(1, 3)), None, [], []
+        self.bump = False
+        return action
+
+    def _macro(self, path: list[int]) -> tuple[list[int], list[int | None], int]:
+        """(actions, the forward edge of each (None for a turn), index in ``path`` of the node
+        the last forward move reaches): the chunk ``_act_macro`` runs."""
+        actions: list[int] = []
+        edges: list[int | None] = []
+        turns, end = 0, 0
+        for k, (a, b) in enumerate(zip(path[:-1], path[1:], strict=False)):
+            e = self._edge(a, b)
+            label = self.memory.label[e] if e is not None else SAME_PLACE
+            if label in (1, 2):
+                turns += 1 if label == 1 else -1
+            elif label == FORWARD:
+                spin = net_turn(turns, self.full_turn)
+                actions += spin + [FORWARD]
+                edges += [None] * len(spin) + [e]
+                turns, end = 0, k + 1
+                if sum(x is not None for x in edges) >= self.cfg.replay:
+                    break
+        else:
+            spin = net_turn(turns, self.full_turn)
+            actions += spin
+            edges += [None] * len(spin)
+            end = len(path) - 1 if spin or actions else end
+        return actions, edges, end
 
     def _choose(self, u: np.ndarray) -> int:
         if self.cfg.execute == "replay":
@@ -242,11 +302,51 @@ class NavAgent:
                 self._costs()
                 return
 
+    def _goal_score(self, u: np.ndarray) -> bool:
+        """Score the view against the goal (kept for the stop and the trace); True when the
+        stop's score passes ``stop_p`` (``hits`` counts the consecutive views it does)."""
+        ui, ug = u[None], self.u_goal[None]
+        self.goal_p = (float(self.scorer.near(ui, ug)[0]), float(self.scorer.reach(ui, ug)[0]))
+        passed = self.goal_p[STOP_SCORES.index(self.cfg.stop_score)] >= self.cfg.stop_p
+        self.hits = self.hits + 1 if passed else 0
+        return passed
+
+    def _at_goal(self) -> bool:
+        """The stop rule: ``stop_steps`` views in a row past ``stop_p``, located near a goal
+        node."""
+        return self.hits >= self.cfg.stop_steps and self.to_goal[self.node] <= self.cfg.stop_hops
+
+    def _fail_blocked(self, u: np.ndarray) -> None:
+        """After a bump (u: the view it bumped at, the robot did not move): every forward edge
+        out of a node the head takes for the same place as the view costs FAILED this trial,
+        the edge the agent followed first. One failed edge per bump let the next plan try the
+        same wall from another segment's node (dev: 118 bumps in one trial)."""
+        found = top_k(self.u @ u, self.cfg.localise)
+        p = self.scorer.near(np.repeat(u[None], len(found), 0), self.u[found])
+        blocked = [self.moving] if self.moving is not None else []
+        for node in found[p >= self.cfg.closure_p]:
+            e = self._edge(int(node), int(node) + 1)
+            if e is not None and self.memory.label[e] == FORWARD:
+                blocked.append(e)
+        if blocked:
+            self.cost.data[blocked] = FAILED
+            self._costs()
+
     def _log(self, plan: list[int]) -> None:
-        self.trace.append({"node": self.node, "plan": plan, "goal_nodes": self.goal_nodes})
+        self.trace.append(
+            {
+                "node": self.node,
+                "plan": plan,
+                "goal_nodes": self.goal_nodes,
+                "goal_p": [round(p, 3) for p in self.goal_p],
+                "to_goal": None if self.node is None else float(self.to_goal[self.node]),
+            }
+        )
 
 
-EXECUTE = ("closed", "edge", "replay")
+EXECUTE = ("closed", "edge", "replay", "macro")
+LOCALISERS = ("track", "filter")
+STOP_SCORES = ("near", "reach")
 CLOSURES = ("verified", "mutual")
 CONTROLLERS = ("head", "inverse")
 
@@ -258,6 +358,8 @@ def check_nav_config(cfg: NavConfig) -> None:
         ("closures", CLOSURES),
         ("execute", EXECUTE),
         ("controller", CONTROLLERS),
+        ("localiser", LOCALISERS),
+        ("stop_score", STOP_SCORES),
     ):
         if getattr(cfg, key) not in valid:
             raise ConfigError(
@@ -273,10 +375,21 @@ def check_nav_config(cfg: NavConfig) -> None:
         "stop_steps",
         "replay",
         "max_closures",
+        "filter_top",
+        "vote",
     ):
         if getattr(cfg, key) < 1:
             raise ConfigError(f"nav.{key} must be at least 1, got {getattr(cfg, key)}")
-    for key in ("closure_p", "local_margin", "waypoint_p", "stop_p"):
+    for key in (
+        "closure_p",
+        "local_margin",
+        "waypoint_p",
+        "stop_p",
+        "filter_spread",
+        "filter_stay",
+        "filter_floor",
+        "filter_reseed",
+    ):
         if not 0 <= getattr(cfg, key) <= 1:
             raise ConfigError(f"nav.{key} must be a probability in [0, 1], got {getattr(cfg, key)}")
     if cfg.window < 0 or cfg.min_gap < 0 or cfg.closure_cost <= 0 or cfg.stop_hops < 0:
@@ -332,4 +445,9 @@ def make_nav_agent(system: VARSystem, checkpoint: Path, cfg: NavConfig) -> NavAg
         raise DatasetError(f"{folder} is not the dataset checkpoint {checkpoint} was fit on")
     phi, u = node_features(system, checkpoint, folder, cat)
     scorer = SCORES[cfg.score](system, heads)
-    return NavAgent(system, scorer, build_graph(scorer, u, cat, folder, cfg), cfg, phi)
+    graph = build_graph(scorer, u, cat, folder, cfg)
+    if cfg.localiser == "filter":
+        from vaimitate.navigate.filter_agent import FilterNavAgent  # it subclasses NavAgent
+
+        return FilterNavAgent(system, scorer, graph, cfg, phi)
+    return NavAgent(system, scorer, graph, cfg, phi)

@@ -27,10 +27,14 @@ CAUSES = (
     "lost on the way",
     "wrong edge taken",
     "passed without stopping",
+    "spun in place",
     "stopped early",
     "timed out",
 )
-"""every trial gets exactly one; the middle three need a graph agent's trace (diagnosis.py)"""
+"""every trial gets exactly one; goal mis-localised, lost and wrong edge need a graph agent's
+trace (diagnosis.py)"""
+SPIN_STEPS = 48
+"""spun in place: this many consecutive actions without moving 1 cm (two full turns at 15°)"""
 
 
 @dataclass
@@ -65,7 +69,21 @@ class Trial:
             return "success"
         if self.reached:
             return "passed without stopping"
+        if self.longest_spin >= SPIN_STEPS:
+            return "spun in place"
         return "stopped early" if self.stopped else "timed out"
+
+    @property
+    def longest_spin(self) -> int:
+        """The longest run of consecutive actions after which the robot had not moved 1 cm
+        (turns in place, blocked moves, no-ops)."""
+        traj = np.asarray(self.trajectory, np.float64).reshape(-1, 3)
+        still = np.hypot(*np.diff(traj[:, :2], axis=0).T) < 0.01
+        best = run = 0
+        for s in still:
+            run = run + 1 if s else 0
+            best = max(best, run)
+        return best
 
     @property
     def spl(self) -> float:
