@@ -27,7 +27,7 @@ from vaimitate.learn.fit import load_system
 from vaimitate.navigate.agents import _tensor
 from vaimitate.navigate.graph import verified_closures
 from vaimitate.navigate.memory import mutual_neighbours, top_k
-from vaimitate.navigate.nav_agent import make_nav_agent, node_features
+from vaimitate.navigate.nav_build import make_nav_agent, node_features
 from vaimitate.navigate.scores import HeadScore
 
 

@@ -19,7 +19,8 @@ from vaimitate.models.reach import PairHeads, gap_bins
 from vaimitate.navigate.goal import attach_goal
 from vaimitate.navigate.graph import verified_closures
 from vaimitate.navigate.memory import TopoMemory, mutual_neighbours
-from vaimitate.navigate.nav_agent import FAILED, FORWARD, make_nav_agent
+from vaimitate.navigate.nav_agent import FAILED, FORWARD
+from vaimitate.navigate.nav_build import make_nav_agent
 from vaimitate.navigate.scores import FeatureScore
 from vaimitate.sim.camera import to_model_view
 from vaimitate.sim.world import World

@@ -27,7 +27,7 @@ from vaimitate.learn.fit import load_system
 from vaimitate.navigate.diagnosis import pose_error
 from vaimitate.navigate.graph import both_ways, verify
 from vaimitate.navigate.memory import TopoMemory, mutual_neighbours
-from vaimitate.navigate.nav_agent import node_features
+from vaimitate.navigate.nav_build import node_features
 from vaimitate.navigate.scores import SCORES
 
 

@@ -26,7 +26,7 @@ from vaimitate.navigate.episodes import load_episodes
 from vaimitate.navigate.graph import build_graph
 from vaimitate.navigate.macros import compress
 from vaimitate.navigate.memory import SAME_PLACE, TopoMemory
-from vaimitate.navigate.nav_agent import node_features
+from vaimitate.navigate.nav_build import node_features
 from vaimitate.navigate.scores import SCORES
 
 

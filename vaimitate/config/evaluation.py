@@ -84,12 +84,21 @@ class NavConfig:
     stop_score: str = "near"
     """... the score the stop reads: near (P(same place), gap <= reach.near actions) or reach
     (P(reachable), gap <= reach.reach actions: the success region is 0.5 m, 5 moves)"""
+    stop_against: str = "goal"
+    """... scored against: goal (the goal view) or nodes (the best of the goal view and the
+    frames it is attached to, which were recorded around it)"""
+    stop_where: str = "node"
+    """... and where the agent must be: node (its located node at most ``stop_hops`` from a
+    goal node) or view (any frame the head takes for the view's place that close)"""
     stop_steps: int = 2
     """... on this many consecutive views ..."""
     stop_hops: float = 4.0
     """... and the located node is at most this path cost from a goal node"""
     replay: int = 5
     """execute=replay: recorded actions replayed before localising again"""
+    home: float = 0.0
+    """execute=macro: within this path cost of a goal node, act with the local controller
+    toward the goal view and its nodes, view by view (0: never)"""
     localiser: str = "track"
     """track (one node per view: along the committed plan, else globally) or filter (a belief
     over the nodes carried by the actions, actions by the believed nodes' vote;

@@ -14,7 +14,8 @@ pose), ``goal_localised``, ``nodes`` (believed node per view), ``node_error`` ([
 per view: that node's recorded pose against the true pose), ``node_error_mean_m``,
 ``lost_share`` (share of views with a node over ``LOST_M`` off), ``goal_p`` ([P(same place),
 P(reachable)] of each view and the goal, as the agent scored them, or None), ``to_goal`` (the
-believed node's path cost to the goal per view, or None) and ``wrong_edges``
+believed node's path cost to the goal per view, or None), ``view_to_goal`` (the cheapest of the
+view's same-place frames', or None) and ``wrong_edges``
 ([{"step", "from", "to", "m", "deg"}]: wrong closures it followed).
 
 A loop closure is wrong when its two frames were recorded more than ``CLOSURE_M`` or
@@ -156,6 +157,7 @@ def _graph_part(
         "nodes": nodes,
         "goal_p": [e.get("goal_p") for e in trace],
         "to_goal": [e.get("to_goal") for e in trace],
+        "view_to_goal": [e.get("view_to_goal") for e in trace],
         "node_error": error,
         "node_error_mean_m": round(float(np.mean(known)), 3) if known else None,
         "lost_share": round(float(np.mean(np.array(known) > LOST_M)), 3) if known else None,

@@ -34,7 +34,7 @@ from vaimitate.navigate.memory_agent import (
     check_memory_config,
     memory_folder,
 )
-from vaimitate.navigate.nav_agent import check_nav_config, make_nav_agent
+from vaimitate.navigate.nav_build import check_nav_config, make_nav_agent
 from vaimitate.navigate.plots import (
     action_similarity,
     similarity_figure,

@@ -74,7 +74,7 @@ class FilterNavAgent(NavAgent):
         self.node = int(nodes[0])
         self.plan, self.at = self._walk(self.node, self.cfg.track), 0
         self._goal_score(u)
-        if self._at_goal():
+        if self._at_goal(u):
             self._log([])
             return STOP
         self._log(self.plan)

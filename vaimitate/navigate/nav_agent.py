@@ -26,31 +26,24 @@ the memory agent's format) lets the evaluator explain a trial (diagnosis.py).
 
 from __future__ import annotations
 
-import hashlib
-from pathlib import Path
-
 import numpy as np
 import torch
 import torch.nn.functional as F
 
-from vaimitate.config import NOOP, ConfigError, NavConfig
-from vaimitate.data.frames import Catalog, MemoryFrames, load_catalog
-from vaimitate.data.validate import DatasetError
-from vaimitate.learn.fit import FitError
+from vaimitate.config import NOOP, NavConfig
 from vaimitate.learn.system import VARSystem
 from vaimitate.navigate.agents import STOP, _tensor, method_name
 from vaimitate.navigate.goal import attach_goal
-from vaimitate.navigate.graph import build_graph
-from vaimitate.navigate.macros import net_turn
 from vaimitate.navigate.memory import SAME_PLACE, TopoMemory, top_k
-from vaimitate.navigate.memory_agent import memory_folder
-from vaimitate.navigate.scores import SCORES, HeadScore
+from vaimitate.navigate.scores import HeadScore
 
 FORWARD = 0
 PLAN_HOPS = 300
 """the committed plan's length bound (the longest dev path is under 100 nodes)"""
 LOOP_PENALTY = 5.0
 """added to a node's edges each time the agent replans from it a third time or more"""
+STOP_SCORES = ("near", "reach")
+"""nav.stop_score -> the index in ``goal_p``"""
 FAILED = 1e6
 """cost of an edge that was tried and blocked (finite: csgraph keeps it a path, at a price)"""
 
@@ -73,8 +66,6 @@ class NavAgent:
         self.phi = phi
         self.trace: list[dict] = []
         self.cost = graph.cost.copy()
-        turn = float((system.env or {}).get("config", {}).get("turn_step_deg", 15.0))
-        self.full_turn = max(1, round(360.0 / turn))  # turns of one kind in a full circle
 
     # ---- per trial ------------------------------------------------------------------------
 
@@ -92,8 +83,7 @@ class NavAgent:
         self.expect = 0  # ... so the robot should be at plan[expect]
         self.hits, self.bump, self.queue = 0, False, []
         self.goal_p = (0.0, 0.0)  # P(same place), P(reachable) of the last view and the goal
-        self.edges: list[int | None] = []  # execute=macro: each queued action's forward edge
-        self.moving: int | None = None  # ... the forward edge the last action followed
+        self.view_cost = float("inf")  # the cheapest path cost from the view's same-place nodes
 
     def bumped(self) -> None:
         """The last move was blocked (called by the trial loop)."""
@@ -107,15 +97,13 @@ class NavAgent:
     # ---- per view -------------------------------------------------------------------------
 
     def act(self, obs: np.ndarray) -> int:
-        if self.cfg.execute == "macro":
-            return self._act_macro(self._unit(obs))
         u = self._unit(obs)
         replan = self.bump or not self.plan
         if self.bump and self.plan:
             self._fail_first_forward(self.plan[self.at :])
         self._localise(u, replan)
         self._goal_score(u)
-        if self._at_goal():
+        if self._at_goal(u):
             self._log([])
             return STOP
         self._log(self.path[: self.cfg.track + 1])
@@ -128,59 +116,6 @@ class NavAgent:
         self.advanced = step is not None and step[1] == action
         self.expect = self.at + step[0] if self.advanced else self.at
         return action
-
-    def _act_macro(self, u: np.ndarray) -> int:
-        """execute=macro: the plan's recorded actions up to its ``replay``-th forward move,
-        turns between moves reduced to their net turn, run without re-localising; then
-        re-localise (along the plan) and take the next chunk. On dev the agents that
-        re-localised between turns spun in place for 100+ steps: at one place the nodes of
-        different segments have path costs 20+ apart (sparse closures), and each turn's view
-        found a node whose plan turned back. A turn moves nothing, so its view cannot say a
-        plan was wrong; a forward move's can."""
-        if self.bump:
-            self._fail_blocked(u)
-            self.queue = []
-        if not self.queue or self._goal_score(u):  # near the goal: where exactly, now
-            self._localise(u, self.bump or not self.plan or not self.advanced)
-            self.queue, self.edges, end = self._macro(self.path)
-            self.advanced, self.expect = bool(self.queue), self.at + end
-        if self._at_goal():
-            self._log([])
-            return STOP
-        self._log(self.path[: self.cfg.track + 1])
-        if self.queue:
-            action, self.moving = self.queue.pop(0), self.edges.pop(0)
-        else:  # no path from here: turn and look again
-            action, self.moving = int(self.rng.integers(1, 3)), None
-        if self.bump and action == FORWARD:  # pushing on would be blocked again
-            action, self.moving, self.queue, self.edges = int(self.rng.integers(1, 3)), None, [], []
-        self.bump = False
-        return action
-
-    def _macro(self, path: list[int]) -> tuple[list[int], list[int | None], int]:
-        """(actions, the forward edge of each (None for a turn), index in ``path`` of the node
-        the last forward move reaches): the chunk ``_act_macro`` runs."""
-        actions: list[int] = []
-        edges: list[int | None] = []
-        turns, end = 0, 0
-        for k, (a, b) in enumerate(zip(path[:-1], path[1:], strict=False)):
-            e = self._edge(a, b)
-            label = self.memory.label[e] if e is not None else SAME_PLACE
-            if label in (1, 2):
-                turns += 1 if label == 1 else -1
-            elif label == FORWARD:
-                spin = net_turn(turns, self.full_turn)
-                actions += spin + [FORWARD]
-                edges += [None] * len(spin) + [e]
-                turns, end = 0, k + 1
-                if sum(x is not None for x in edges) >= self.cfg.replay:
-                    break
-        else:
-            spin = net_turn(turns, self.full_turn)
-            actions += spin
-            edges += [None] * len(spin)
-            end = len(path) - 1 if spin or actions else end
-        return actions, edges, end
 
     def _choose(self, u: np.ndarray) -> int:
         if self.cfg.execute == "replay":
@@ -305,32 +240,28 @@ class NavAgent:
     def _goal_score(self, u: np.ndarray) -> bool:
         """Score the view against the goal (kept for the stop and the trace); True when the
         stop's score passes ``stop_p`` (``hits`` counts the consecutive views it does)."""
-        ui, ug = u[None], self.u_goal[None]
-        self.goal_p = (float(self.scorer.near(ui, ug)[0]), float(self.scorer.reach(ui, ug)[0]))
+        ug = self.u_goal[None]
+        if self.cfg.stop_against == "nodes":  # the goal view and the frames it attached to
+            ug = np.concatenate([ug, self.u[self.goal_nodes]])
+        ui = np.repeat(u[None], len(ug), 0)
+        self.goal_p = (
+            float(self.scorer.near(ui, ug).max()),
+            float(self.scorer.reach(ui, ug).max()),
+        )
         passed = self.goal_p[STOP_SCORES.index(self.cfg.stop_score)] >= self.cfg.stop_p
         self.hits = self.hits + 1 if passed else 0
         return passed
 
-    def _at_goal(self) -> bool:
-        """The stop rule: ``stop_steps`` views in a row past ``stop_p``, located near a goal
-        node."""
-        return self.hits >= self.cfg.stop_steps and self.to_goal[self.node] <= self.cfg.stop_hops
-
-    def _fail_blocked(self, u: np.ndarray) -> None:
-        """After a bump (u: the view it bumped at, the robot did not move): every forward edge
-        out of a node the head takes for the same place as the view costs FAILED this trial,
-        the edge the agent followed first. One failed edge per bump let the next plan try the
-        same wall from another segment's node (dev: 118 bumps in one trial)."""
+    def _at_goal(self, u: np.ndarray) -> bool:
+        """The stop rule: ``stop_steps`` views in a row past ``stop_p``, and near a goal node:
+        the located node (``stop_where=node``) or any of the view's ``localise`` nearest frames
+        that the head takes for the same place (``view``) at most ``stop_hops`` from one."""
         found = top_k(self.u @ u, self.cfg.localise)
         p = self.scorer.near(np.repeat(u[None], len(found), 0), self.u[found])
-        blocked = [self.moving] if self.moving is not None else []
-        for node in found[p >= self.cfg.closure_p]:
-            e = self._edge(int(node), int(node) + 1)
-            if e is not None and self.memory.label[e] == FORWARD:
-                blocked.append(e)
-        if blocked:
-            self.cost.data[blocked] = FAILED
-            self._costs()
+        same = found[p >= self.cfg.closure_p]
+        self.view_cost = float(self.to_goal[same].min()) if len(same) else float("inf")
+        cost = self.view_cost if self.cfg.stop_where == "view" else self.to_goal[self.node]
+        return self.hits >= self.cfg.stop_steps and cost <= self.cfg.stop_hops
 
     def _log(self, plan: list[int]) -> None:
         self.trace.append(
@@ -339,115 +270,12 @@ class NavAgent:
                 "plan": plan,
                 "goal_nodes": self.goal_nodes,
                 "goal_p": [round(p, 3) for p in self.goal_p],
-                "to_goal": None if self.node is None else float(self.to_goal[self.node]),
+                "to_goal": None if self.node is None else _finite(self.to_goal[self.node]),
+                "view_to_goal": _finite(self.view_cost),
             }
         )
 
 
-EXECUTE = ("closed", "edge", "replay", "macro")
-LOCALISERS = ("track", "filter")
-STOP_SCORES = ("near", "reach")
-CLOSURES = ("verified", "mutual")
-CONTROLLERS = ("head", "inverse")
-
-
-def check_nav_config(cfg: NavConfig) -> None:
-    """A ConfigError for a setting the agent cannot work with."""
-    for key, valid in (
-        ("score", tuple(SCORES)),
-        ("closures", CLOSURES),
-        ("execute", EXECUTE),
-        ("controller", CONTROLLERS),
-        ("localiser", LOCALISERS),
-        ("stop_score", STOP_SCORES),
-    ):
-        if getattr(cfg, key) not in valid:
-            raise ConfigError(
-                f"unknown nav.{key} '{getattr(cfg, key)}' (valid: {', '.join(valid)})"
-            )
-    for key in (
-        "candidates",
-        "goal_nodes",
-        "goal_candidates",
-        "localise",
-        "track",
-        "waypoint",
-        "stop_steps",
-        "replay",
-        "max_closures",
-        "filter_top",
-        "vote",
-    ):
-        if getattr(cfg, key) < 1:
-            raise ConfigError(f"nav.{key} must be at least 1, got {getattr(cfg, key)}")
-    for key in (
-        "closure_p",
-        "local_margin",
-        "waypoint_p",
-        "stop_p",
-        "filter_spread",
-        "filter_stay",
-        "filter_floor",
-        "filter_reseed",
-    ):
-        if not 0 <= getattr(cfg, key) <= 1:
-            raise ConfigError(f"nav.{key} must be a probability in [0, 1], got {getattr(cfg, key)}")
-    if cfg.window < 0 or cfg.min_gap < 0 or cfg.closure_cost <= 0 or cfg.stop_hops < 0:
-        raise ConfigError(
-            "nav.window, nav.min_gap and nav.stop_hops must be >= 0 and nav.closure_cost positive"
-        )
-
-
-def node_features(
-    system: VARSystem, checkpoint: Path, folder: Path, cat: Catalog
-) -> tuple[np.ndarray, np.ndarray]:
-    """(F, D) φ of every frame and (F, D) its unit features, φ cached beside the shards by
-    checkpoint and data (the inverse model reads φ, everything else the unit features)."""
-    key = hashlib.sha256(Path(checkpoint).read_bytes())
-    key.update(cat.fingerprint.encode())
-    cache = folder / ".cache" / f"nav-phi-{key.hexdigest()[:16]}.npy"
-    phi = None
-    try:
-        phi = np.load(cache)
-        if phi.shape[0] != len(cat.action) or phi.dtype != np.float32:
-            phi = None
-    except (OSError, ValueError, EOFError):
-        pass
-    if phi is None:
-        frames = MemoryFrames(cat, folder / ".cache").array
-        with torch.no_grad():
-            phi = np.concatenate(
-                [
-                    system.encode(torch.from_numpy(frames[lo : lo + 2048])[:, None]).float().numpy()
-                    for lo in range(0, len(frames), 2048)
-                ]
-            )
-        cache.parent.mkdir(exist_ok=True)
-        tmp = cache.with_suffix(".tmp.npy")
-        np.save(tmp, phi)
-        tmp.replace(cache)
-    unit = phi / np.maximum(np.linalg.norm(phi, axis=1, keepdims=True), 1e-12)
-    return phi, unit.astype(np.float32)
-
-
-def make_nav_agent(system: VARSystem, checkpoint: Path, cfg: NavConfig) -> NavAgent:
-    """The agent for one checkpoint: its heads, its dataset's graph (built or cached)."""
-    check_nav_config(cfg)
-    heads = getattr(system, "reach_heads", None)
-    if heads is None:
-        raise FitError(
-            f"checkpoint {checkpoint} has no reach heads (fit before the reach stage): run "
-            f"`vaimitate fit --stage reach --resume {checkpoint}`"
-        )
-    folder = memory_folder(checkpoint, cfg)
-    cat = load_catalog(folder)
-    if system.data_fingerprint and cat.fingerprint != system.data_fingerprint:
-        raise DatasetError(f"{folder} is not the dataset checkpoint {checkpoint} was fit on")
-    phi, u = node_features(system, checkpoint, folder, cat)
-    scorer = SCORES[cfg.score](system, heads)
-    graph = build_graph(scorer, u, cat, folder, cfg)
-    if cfg.localiser == "filter":
-        from vaimitate.navigate.filter_agent import FilterNavAgent  # it subclasses NavAgent
-
-        return FilterNavAgent(system, scorer, graph, cfg, phi)
-    return NavAgent(system, scorer, graph, cfg, phi)
+def _finite(x: float) -> float | None:
+    """A cost for trials.json: None for no path (json has no infinity)."""
+    return float(x) if np.isfinite(x) else None

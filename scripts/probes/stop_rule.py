@@ -1,0 +1,97 @@
+"""Stop-rule probe: which stop rule a nav run's own trajectories would have succeeded with.
+
+    .venv/bin/python scripts/probes/stop_rule.py results/nav-dev-sweep/execute_macro_stop_p_1.0
+
+Run the agent once with the stop disabled (``--set nav.stop_p=1.0``) on dev; every trial's
+diagnosis then holds, per view, the agent's goal scores (P(same place), P(reachable)) and its
+located node's path cost to the goal, and the trajectory says whether the view was in the
+success region (pose truth: this is for the choice, never for the agent). A rule stops at the
+first view where it held on ``steps`` views in a row; it succeeds when that view is inside the
+region. The trajectory after a stop is the one the run took, so a rule is scored exactly
+(before a rule's stop the agent acts as the stop-less run did). The positive control is the
+oracle rule "stop at the first view inside" (its count is the ceiling: the trials that reached
+the region), and the negative control a rule that never stops (0).
+"""
+
+from __future__ import annotations
+
+import argparse
+import itertools
+import json
+from pathlib import Path
+
+import numpy as np
+
+from vaimitate.config import EvalConfig
+from vaimitate.navigate.diagnosis import pose_error
+
+
+def inside(trial: dict, goal: np.ndarray, cfg: EvalConfig) -> np.ndarray:
+    m, deg = pose_error(np.asarray(trial["trajectory"], np.float64), goal)
+    return (m <= cfg.success_m) & (deg <= cfg.success_deg)
+
+
+def score(trials: list[dict], goals: dict, rule, where: str = "to_goal") -> tuple[int, int]:
+    """(successes, false stops) of ``rule(goal_p, to_goal) -> (V,) bool`` with its run length."""
+    cfg = EvalConfig()
+    wins = false = 0
+    for t in trials:
+        d = t["diagnosis"]
+        ok = inside(t, goals[t["episode"]], cfg)
+        hold = rule(
+            np.asarray(d["goal_p"], float),
+            np.array([np.inf if c is None else c for c in d[where]], float),
+        )
+        stop = np.flatnonzero(hold[: len(ok)])
+        if len(stop):
+            wins += int(ok[stop[0]])
+            false += int(not ok[stop[0]])
+    return wins, false
+
+
+def run_of(mask: np.ndarray, steps: int) -> np.ndarray:
+    """True where ``mask`` held on this view and the ``steps - 1`` before it."""
+    out = mask.copy()
+    for k in range(1, steps):
+        out[k:] &= mask[:-k]
+        out[:k] = False
+    return out
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("run", type=Path, help="an evaluate --out folder, run with nav.stop_p=1.0")
+    ap.add_argument("--episodes", default="dev")
+    args = ap.parse_args()
+    from vaimitate.navigate.episodes import load_episodes
+
+    _, eps = load_episodes(args.episodes)
+    goals = {e.name: np.asarray(e.goal, np.float64) for e in eps}
+    trials = json.loads((args.run / "trials.json").read_text())
+    cfg = EvalConfig()
+    oracle = sum(int(inside(t, goals[t["episode"]], cfg).any()) for t in trials)
+    print(f"{len(trials)} trials; oracle stop (positive control) {oracle}; never stop 0")
+    rows = []
+    wheres = ["to_goal"] + (["view_to_goal"] if "view_to_goal" in trials[0]["diagnosis"] else [])
+    for where, which, p, steps, hops in itertools.product(
+        wheres, (0, 1), (0.2, 0.3, 0.4, 0.5, 0.6, 0.7), (1, 2, 3), (4, 10, 20, 40, np.inf)
+    ):
+
+        def rule(gp, tg, which=which, p=p, steps=steps, hops=hops):
+            return run_of((gp[:, which] >= p) & (tg <= hops), steps)
+
+        w, f = score(trials, goals, rule, where)
+        rows.append((w, -f, ("near", "reach")[which], p, steps, hops, f, where))
+    rows.sort(key=lambda r: r[:2], reverse=True)
+    print("successes false-stops  score    p  steps  hops  where")
+    for w, _, name, p, steps, hops, f, where in rows[:25]:
+        print(f"{w:9d} {f:12d}  {name:5s} {p:4.1f} {steps:6d} {hops:5}  {where}")
+    today = score(trials, goals, lambda gp, tg: run_of((gp[:, 0] >= 0.4) & (tg <= 4), 2))
+    print(
+        f"the old rule (near >= 0.4 on 2 views, node <= 4): {today[0]} successes, "
+        f"{today[1]} false stops"
+    )
+
+
+if __name__ == "__main__":
+    main()

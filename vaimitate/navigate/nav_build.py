@@ -1,0 +1,138 @@
+"""Building the `nav` agent from a checkpoint: its settings checked, its nodes' features
+(cached beside the data), its graph, and the agent class its settings name.
+
+``make_nav_agent`` is the one way in (``vaimitate evaluate --agent nav``); the classes are
+NavAgent (nav_agent.py: tracking, execute replay | closed | edge), MacroNavAgent
+(macro_agent.py: execute=macro) and FilterNavAgent (filter_agent.py: localiser=filter).
+"""
+
+from __future__ import annotations
+
+import hashlib
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from vaimitate.config import ConfigError, NavConfig
+from vaimitate.data.frames import Catalog, MemoryFrames, load_catalog
+from vaimitate.data.validate import DatasetError
+from vaimitate.learn.fit import FitError
+from vaimitate.learn.system import VARSystem
+from vaimitate.navigate.filter_agent import FilterNavAgent
+from vaimitate.navigate.graph import build_graph
+from vaimitate.navigate.macro_agent import MacroNavAgent
+from vaimitate.navigate.memory_agent import memory_folder
+from vaimitate.navigate.nav_agent import STOP_SCORES, NavAgent
+from vaimitate.navigate.scores import SCORES
+
+EXECUTE = ("closed", "edge", "replay", "macro")
+LOCALISERS = ("track", "filter")
+STOP_AGAINST = ("goal", "nodes")
+STOP_WHERE = ("node", "view")
+CLOSURES = ("verified", "mutual")
+CONTROLLERS = ("head", "inverse")
+
+
+def check_nav_config(cfg: NavConfig) -> None:
+    """A ConfigError for a setting the agent cannot work with."""
+    for key, valid in (
+        ("score", tuple(SCORES)),
+        ("closures", CLOSURES),
+        ("execute", EXECUTE),
+        ("controller", CONTROLLERS),
+        ("localiser", LOCALISERS),
+        ("stop_score", STOP_SCORES),
+        ("stop_against", STOP_AGAINST),
+        ("stop_where", STOP_WHERE),
+    ):
+        if getattr(cfg, key) not in valid:
+            raise ConfigError(
+                f"unknown nav.{key} '{getattr(cfg, key)}' (valid: {', '.join(valid)})"
+            )
+    for key in (
+        "candidates",
+        "goal_nodes",
+        "goal_candidates",
+        "localise",
+        "track",
+        "waypoint",
+        "stop_steps",
+        "replay",
+        "max_closures",
+        "filter_top",
+        "vote",
+    ):
+        if getattr(cfg, key) < 1:
+            raise ConfigError(f"nav.{key} must be at least 1, got {getattr(cfg, key)}")
+    for key in (
+        "closure_p",
+        "local_margin",
+        "waypoint_p",
+        "stop_p",
+        "filter_spread",
+        "filter_stay",
+        "filter_floor",
+        "filter_reseed",
+    ):
+        if not 0 <= getattr(cfg, key) <= 1:
+            raise ConfigError(f"nav.{key} must be a probability in [0, 1], got {getattr(cfg, key)}")
+    if min(cfg.window, cfg.min_gap, cfg.stop_hops, cfg.home) < 0 or cfg.closure_cost <= 0:
+        raise ConfigError(
+            "nav.window, nav.min_gap, nav.stop_hops and nav.home must be >= 0 and "
+            "nav.closure_cost positive"
+        )
+
+
+def node_features(
+    system: VARSystem, checkpoint: Path, folder: Path, cat: Catalog
+) -> tuple[np.ndarray, np.ndarray]:
+    """(F, D) φ of every frame and (F, D) its unit features, φ cached beside the shards by
+    checkpoint and data (the inverse model reads φ, everything else the unit features)."""
+    key = hashlib.sha256(Path(checkpoint).read_bytes())
+    key.update(cat.fingerprint.encode())
+    cache = folder / ".cache" / f"nav-phi-{key.hexdigest()[:16]}.npy"
+    phi = None
+    try:
+        phi = np.load(cache)
+        if phi.shape[0] != len(cat.action) or phi.dtype != np.float32:
+            phi = None
+    except (OSError, ValueError, EOFError):
+        pass
+    if phi is None:
+        frames = MemoryFrames(cat, folder / ".cache").array
+        with torch.no_grad():
+            phi = np.concatenate(
+                [
+                    system.encode(torch.from_numpy(frames[lo : lo + 2048])[:, None]).float().numpy()
+                    for lo in range(0, len(frames), 2048)
+                ]
+            )
+        cache.parent.mkdir(exist_ok=True)
+        tmp = cache.with_suffix(".tmp.npy")
+        np.save(tmp, phi)
+        tmp.replace(cache)
+    unit = phi / np.maximum(np.linalg.norm(phi, axis=1, keepdims=True), 1e-12)
+    return phi, unit.astype(np.float32)
+
+
+def make_nav_agent(system: VARSystem, checkpoint: Path, cfg: NavConfig) -> NavAgent:
+    """The agent for one checkpoint: its heads, its dataset's graph (built or cached)."""
+    check_nav_config(cfg)
+    heads = getattr(system, "reach_heads", None)
+    if heads is None:
+        raise FitError(
+            f"checkpoint {checkpoint} has no reach heads (fit before the reach stage): run "
+            f"`vaimitate fit --stage reach --resume {checkpoint}`"
+        )
+    folder = memory_folder(checkpoint, cfg)
+    cat = load_catalog(folder)
+    if system.data_fingerprint and cat.fingerprint != system.data_fingerprint:
+        raise DatasetError(f"{folder} is not the dataset checkpoint {checkpoint} was fit on")
+    phi, u = node_features(system, checkpoint, folder, cat)
+    scorer = SCORES[cfg.score](system, heads)
+    graph = build_graph(scorer, u, cat, folder, cfg)
+    if cfg.localiser == "filter":
+        return FilterNavAgent(system, scorer, graph, cfg, phi)
+    kind = MacroNavAgent if cfg.execute == "macro" else NavAgent
+    return kind(system, scorer, graph, cfg, phi)
