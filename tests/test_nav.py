@@ -130,7 +130,8 @@ def test_closed_loop_replans_after_a_blocked_edge(
     world: World, tiny_dataset: Path, tiny_checkpoints: dict[str, Path]
 ) -> None:
     system = load_system(tiny_checkpoints["ours"])
-    agent = make_nav_agent(system, tiny_checkpoints["ours"], NavConfig(stop_p=1.0))
+    nav = NavConfig(execute="replay", stop_p=1.0)
+    agent = make_nav_agent(system, tiny_checkpoints["ours"], nav)
     cat = load_catalog(tiny_dataset)
     pose = _blocked_pose(world)
     world.robot.set_pose(*pose)
@@ -271,3 +272,24 @@ def test_a_macro_chunk_is_the_plan_with_its_turns_cancelled(
     forward = [e for a, e in zip(actions, edges, strict=True) if a == FORWARD]
     assert None not in forward and all(agent.memory.label[e] == FORWARD for e in forward)
     assert agent.cost.indices[forward[-1]] == path[end]
+
+
+def test_a_bump_fails_every_forward_edge_of_the_place_in_a_real_room(
+    world: World, tiny_checkpoints: dict[str, Path]
+) -> None:
+    system = load_system(tiny_checkpoints["ours"])
+    nav = NavConfig(execute="macro", stop_p=1.0, closure_p=0.0)  # every near frame: the place
+    agent = make_nav_agent(system, tiny_checkpoints["ours"], nav)
+    world.robot.set_pose(*_blocked_pose(world))
+    view = to_model_view(world.render()[None])[0]
+    agent.reset(view, np.random.default_rng(0))
+    agent.act(view)
+    assert world.step(FORWARD)  # blocked: the bumper fires
+    agent.bumped()
+    action = agent.act(to_model_view(world.render()[None])[0])
+    u = agent._unit(view)
+    near = np.argsort(-(agent.u @ u))[: nav.localise]
+    forward = [agent._edge(int(n), int(n) + 1) for n in near]
+    forward = [e for e in forward if e is not None and agent.memory.label[e] == FORWARD]
+    assert forward and all(agent.cost.data[e] == FAILED for e in forward)
+    assert action in (1, 2) and not (agent.memory.cost.data == FAILED).any()

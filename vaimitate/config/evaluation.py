@@ -40,10 +40,12 @@ class NavConfig:
     closures: str = "verified"
     """loop closures: verified (scored, checked over aligned neighbours) or mutual (mutual
     nearest neighbours in feature space, the memory agent's: the ablation)"""
-    execute: str = "replay"
-    """replay (the plan's recorded actions, `replay` at a time, re-localising at every view),
-    closed (the local controller toward a waypoint, every view) or edge (the located node's
-    next recorded action, every view). Chosen on dev.yaml: replay 3/10, closed 0/10, edge 0/10
+    execute: str = "macro"
+    """macro (the plan's recorded actions in chunks up to `replay` forward moves, turns that
+    cancel removed, re-localising between chunks only; navigate/macro_agent.py), replay (the
+    plan's recorded actions, `replay` at a time, re-localising at every view), closed (the
+    local controller toward a waypoint, every view) or edge (the located node's next recorded
+    action, every view). Chosen on dev.yaml (50 trials, seed 0): macro 15/50, replay 6/50
     (README, the nav results)"""
     controller: str = "head"
     """the local controller: head (the reach stage's, toward the path's nodes up to the
@@ -80,22 +82,23 @@ class NavConfig:
     waypoint_p: float = 0.6
     """... that the head marks reachable with at least this P"""
     stop_p: float = 0.4
-    """stop when P(same place) of the view and the goal is at least this ..."""
+    """stop when the head's score of the view and the goal is at least this ..."""
     stop_score: str = "near"
     """... the score the stop reads: near (P(same place), gap <= reach.near actions) or reach
     (P(reachable), gap <= reach.reach actions: the success region is 0.5 m, 5 moves)"""
     stop_against: str = "goal"
     """... scored against: goal (the goal view) or nodes (the best of the goal view and the
     frames it is attached to, which were recorded around it)"""
-    stop_where: str = "node"
+    stop_where: str = "view"
     """... and where the agent must be: node (its located node at most ``stop_hops`` from a
     goal node) or view (any frame the head takes for the view's place that close)"""
-    stop_steps: int = 2
+    stop_steps: int = 1
     """... on this many consecutive views ..."""
-    stop_hops: float = 4.0
+    stop_hops: float = 10.0
     """... and the located node is at most this path cost from a goal node"""
     replay: int = 5
-    """execute=replay: recorded actions replayed before localising again"""
+    """execute=replay: recorded actions replayed before localising again; execute=macro:
+    forward moves in a chunk"""
     home: float = 0.0
     """execute=macro: within this path cost of a goal node, act with the local controller
     toward the goal view and its nodes, view by view (0: never)"""
