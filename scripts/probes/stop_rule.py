@@ -49,6 +49,15 @@ def score(trials: list[dict], goals: dict, rule, where: str = "to_goal") -> tupl
     return wins, false
 
 
+def auc(positive: np.ndarray, score: np.ndarray) -> float:
+    """Area under the ROC curve (ties count half): P(score of a positive > a negative's)."""
+    rank = np.argsort(np.argsort(score, kind="stable")).astype(float) + 1
+    for v in np.unique(score):  # midranks for ties
+        rank[score == v] = rank[score == v].mean()
+    n1 = positive.sum()
+    return float((rank[positive].sum() - n1 * (n1 + 1) / 2) / (n1 * (len(score) - n1)))
+
+
 def run_of(mask: np.ndarray, steps: int) -> np.ndarray:
     """True where ``mask`` held on this view and the ``steps - 1`` before it."""
     out = mask.copy()
@@ -71,6 +80,16 @@ def main() -> None:
     cfg = EvalConfig()
     oracle = sum(int(inside(t, goals[t["episode"]], cfg).any()) for t in trials)
     print(f"{len(trials)} trials; oracle stop (positive control) {oracle}; never stop 0")
+    views = [
+        (inside(t, goals[t["episode"]], cfg), np.asarray(t["diagnosis"]["goal_p"], float))
+        for t in trials
+    ]
+    ins = np.concatenate([v[0][: len(v[1])] for v in views])
+    gp = np.concatenate([v[1][: len(v[0])] for v in views])
+    print(
+        f"{len(ins)} views, {ins.sum()} inside the region; AUC of inside against the goal "
+        f"score: P(same place) {auc(ins, gp[:, 0]):.3f}, P(reachable) {auc(ins, gp[:, 1]):.3f}"
+    )
     rows = []
     wheres = ["to_goal"] + (["view_to_goal"] if "view_to_goal" in trials[0]["diagnosis"] else [])
     for where, which, p, steps, hops in itertools.product(

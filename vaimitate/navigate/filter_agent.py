@@ -21,13 +21,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from vaimitate.config import NavConfig
-from vaimitate.learn.system import VARSystem
 from vaimitate.navigate.agents import STOP
 from vaimitate.navigate.belief import MOVES, BeliefFilter, first_actions
-from vaimitate.navigate.memory import TopoMemory
 from vaimitate.navigate.nav_agent import FAILED, FORWARD, NavAgent
-from vaimitate.navigate.scores import HeadScore
 
 REVERSE_MARGIN = 2.0
 """a turn opposite to the last one needs this many times the belief of carrying on"""
@@ -37,17 +33,10 @@ OPPOSITE = {1: 2, 2: 1}
 class FilterNavAgent(NavAgent):
     """See the module docstring."""
 
-    def __init__(
-        self,
-        system: VARSystem,
-        scorer: HeadScore,
-        graph: TopoMemory,
-        cfg: NavConfig,
-        phi: np.ndarray | None = None,
-    ):
-        super().__init__(system, scorer, graph, cfg, phi)
+    def _setup(self) -> None:
+        cfg = self.cfg
         self.filter = BeliefFilter(
-            graph,
+            self.memory,
             cfg.filter_spread,
             cfg.filter_stay,
             cfg.filter_floor,

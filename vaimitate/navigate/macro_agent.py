@@ -20,28 +20,18 @@ from __future__ import annotations
 
 import numpy as np
 
-from vaimitate.config import NOOP, NavConfig
-from vaimitate.learn.system import VARSystem
+from vaimitate.config import NOOP
 from vaimitate.navigate.agents import STOP
 from vaimitate.navigate.macros import net_turn
-from vaimitate.navigate.memory import SAME_PLACE, TopoMemory, top_k
+from vaimitate.navigate.memory import SAME_PLACE, top_k
 from vaimitate.navigate.nav_agent import FAILED, FORWARD, NavAgent
-from vaimitate.navigate.scores import HeadScore
 
 
 class MacroNavAgent(NavAgent):
     """See the module docstring."""
 
-    def __init__(
-        self,
-        system: VARSystem,
-        scorer: HeadScore,
-        graph: TopoMemory,
-        cfg: NavConfig,
-        phi: np.ndarray | None = None,
-    ):
-        super().__init__(system, scorer, graph, cfg, phi)
-        turn = float((system.env or {}).get("config", {}).get("turn_step_deg", 15.0))
+    def _setup(self) -> None:
+        turn = float((self.system.env or {}).get("config", {}).get("turn_step_deg", 15.0))
         self.full_turn = max(1, round(360.0 / turn))  # turns of one kind in a full circle
 
     def reset(self, goal: np.ndarray, rng: np.random.Generator) -> None:
@@ -79,8 +69,8 @@ class MacroNavAgent(NavAgent):
     def _home(self, u: np.ndarray) -> int:
         """The local controller's movement action toward the goal view and its nodes (the
         mean of its distributions; the controller was trained on goals 1-4 actions away, which
-        is where ``home`` sends it). A turn is not reversed at once: one target to each side
-        made the controller flip between left and right on dev."""
+        is where ``home`` sends it). A turn is not reversed at once: the closed mode, with one
+        target at a time, flipped between left and right on dev."""
         targets = np.concatenate([self.u_goal[None], self.u[self.goal_nodes]])
         logits = self.scorer.action(np.repeat(u[None], len(targets), 0), targets)
         probs = np.exp(logits - logits.max(1, keepdims=True))

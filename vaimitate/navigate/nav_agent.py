@@ -66,6 +66,10 @@ class NavAgent:
         self.phi = phi
         self.trace: list[dict] = []
         self.cost = graph.cost.copy()
+        self._setup()
+
+    def _setup(self) -> None:
+        """What a variant builds once beside the graph (macro_agent.py, filter_agent.py)."""
 
     # ---- per trial ------------------------------------------------------------------------
 
