@@ -5,7 +5,7 @@
 One row per folder <run>-<episodes>[-<ablation>]: successes with their Wilson 95 % interval,
 SPL, mean steps of the successful trials, the graph's loop-closure precision, the share of
 episodes whose goal was attached to a node inside the success region, and the failure causes.
-Then, per episode file, the mean over the Ours-C-N seeds.
+Then, per method and episode file, the pooled successes over its seeds.
 """
 
 from __future__ import annotations
@@ -78,19 +78,21 @@ def main() -> None:
         ]
         print("| " + " | ".join(cells) + " |")
     print()
-    for episodes in ("default", "extended"):
-        seeds = [
-            r
-            for r in rows
-            if r["name"].startswith("nav-ours-s") and r["name"].endswith(f"-{episodes}")
-        ]
-        if seeds:
-            rates = [r["k"] / r["n"] for r in seeds]
-            each = ", ".join(f"{r['k']}/{r['n']}" for r in seeds)
-            print(
-                f"- Ours-C-N+nav on {episodes}: mean success {np.mean(rates):.3f} over "
-                f"{len(seeds)} seeds ({each})"
-            )
+    for kind, label in (("ours", "Ours-C-N"), ("zsi", "ZSI"), ("inverse", "Inverse")):
+        for episodes in ("default", "extended"):
+            seeds = [
+                r
+                for r in rows
+                if r["name"].startswith(f"nav-{kind}-s") and r["name"].endswith(f"-{episodes}")
+            ]
+            if seeds:
+                k, n = sum(r["k"] for r in seeds), sum(r["n"] for r in seeds)
+                lo, hi = wilson(k, n)
+                each = ", ".join(f"{r['k']}/{r['n']}" for r in seeds)
+                print(
+                    f"- {label}+nav on {episodes}: {k}/{n} [{lo:.2f}, {hi:.2f}], mean success "
+                    f"{k / n:.3f} over {len(seeds)} seeds ({each})"
+                )
 
 
 if __name__ == "__main__":
