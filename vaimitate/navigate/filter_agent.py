@@ -23,7 +23,7 @@ import numpy as np
 
 from vaimitate.navigate.agents import STOP
 from vaimitate.navigate.belief import MOVES, BeliefFilter, first_actions
-from vaimitate.navigate.nav_agent import FAILED, FORWARD, NavAgent
+from vaimitate.navigate.nav_agent import FORWARD, NavAgent
 
 REVERSE_MARGIN = 2.0
 """a turn opposite to the last one needs this many times the belief of carrying on"""
@@ -55,9 +55,8 @@ class FilterNavAgent(NavAgent):
         u = self._unit(obs)
         if self.last is not None:
             self.filter.predict(self.last, moved=not self.bump, routed=self.routed)
-        if self.bump and self.proposed:
-            self.cost.data[self.proposed] = FAILED
-            self._costs()
+        if self.bump:
+            self._fail(self.proposed)
         self.filter.update(self.scorer.near, u)
         nodes, weight = self.filter.best(self.cfg.vote)
         self.node = int(nodes[0])

@@ -20,11 +20,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from vaimitate.config import NOOP
 from vaimitate.navigate.agents import STOP
 from vaimitate.navigate.macros import net_turn
-from vaimitate.navigate.memory import SAME_PLACE, top_k
-from vaimitate.navigate.nav_agent import FAILED, FORWARD, NavAgent
+from vaimitate.navigate.nav_agent import FORWARD, NavAgent, mean_probs
 
 
 class MacroNavAgent(NavAgent):
@@ -72,10 +70,7 @@ class MacroNavAgent(NavAgent):
         is where ``home`` sends it). A turn is not reversed at once: the closed mode, with one
         target at a time, flipped between left and right on dev."""
         targets = np.concatenate([self.u_goal[None], self.u[self.goal_nodes]])
-        logits = self.scorer.action(np.repeat(u[None], len(targets), 0), targets)
-        probs = np.exp(logits - logits.max(1, keepdims=True))
-        probs = (probs / probs.sum(1, keepdims=True)).mean(0)
-        probs[NOOP] = -1.0
+        probs = mean_probs(self.scorer.action(np.repeat(u[None], len(targets), 0), targets))
         action = int(np.argmax(probs))
         if {action, self.last_home} == {1, 2}:  # the reverse of the last homing turn
             action = FORWARD if probs[FORWARD] >= probs[action] / 2 else self.last_home
@@ -84,21 +79,19 @@ class MacroNavAgent(NavAgent):
 
     def _macro(self, path: list[int]) -> tuple[list[int], list[int | None], int]:
         """(actions, the forward edge of each (None for a turn), index in ``path`` of the node
-        the last forward move reaches): the chunk ``_act_macro`` runs."""
+        the last forward move reaches): the chunk ``act`` runs."""
         actions: list[int] = []
         edges: list[int | None] = []
-        turns, end = 0, 0
-        for k, (a, b) in enumerate(zip(path[:-1], path[1:], strict=False)):
-            e = self._edge(a, b)
-            label = self.memory.label[e] if e is not None else SAME_PLACE
+        turns, end, moves = 0, 0, 0
+        for k, e, label in self._moves(path):
             if label in (1, 2):
                 turns += 1 if label == 1 else -1
             elif label == FORWARD:
                 spin = net_turn(turns, self.full_turn)
                 actions += spin + [FORWARD]
                 edges += [None] * len(spin) + [e]
-                turns, end = 0, k + 1
-                if sum(x is not None for x in edges) >= self.cfg.replay:
+                turns, end, moves = 0, k + 1, moves + 1
+                if moves >= self.cfg.replay:
                     break
         else:
             spin = net_turn(turns, self.full_turn)
@@ -112,13 +105,10 @@ class MacroNavAgent(NavAgent):
         out of a node the head takes for the same place as the view costs FAILED this trial,
         the edge the agent followed first. One failed edge per bump let the next plan try the
         same wall from another segment's node (dev: 118 bumps in one trial)."""
-        found = top_k(self.u @ u, self.cfg.localise)
-        p = self.scorer.near(np.repeat(u[None], len(found), 0), self.u[found])
+        found, p = self._matches(u)
         blocked = [self.moving] if self.moving is not None else []
         for node in found[p >= self.cfg.closure_p]:
             e = self._edge(int(node), int(node) + 1)
             if e is not None and self.memory.label[e] == FORWARD:
                 blocked.append(e)
-        if blocked:
-            self.cost.data[blocked] = FAILED
-            self._costs()
+        self._fail(blocked)

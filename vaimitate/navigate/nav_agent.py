@@ -10,8 +10,9 @@ Per view:
    ``local_margin`` more; then, or when there is no plan, or after a bump, it replans from that
    best frame. A node it replans from a third time gets dearer edges (``LOOP_PENALTY``): on
    dev the agent otherwise cycled between two plans;
-2. stop when P(same place | view, goal) >= ``stop_p`` on ``stop_steps`` consecutive views and
-   the node is at most ``stop_hops`` from a goal node;
+2. stop when the head's score of the view and the goal (``stop_score``, ``stop_against``) is
+   >= ``stop_p`` on ``stop_steps`` consecutive views and the located node (``stop_where=node``)
+   or any of the view's same-place frames (``view``) is at most ``stop_hops`` from a goal node;
 3. act (``execute``): closed, the local controller's best movement action, averaged over the
    plan's nodes up to the waypoint (the farthest of the next ``waypoint`` that the head marks
    reachable), or the inverse model toward the next node (``controller=inverse``); edge, the
@@ -19,12 +20,14 @@ Per view:
    time, open loop.
 
 After a blocked move (the bumper, as the explorer had) the plan's first forward edge is marked
-failed (cost ``FAILED`` for this trial), the costs are recomputed, and a forward action is
+failed (``_fail``: cost ``FAILED`` for this trial, the costs recomputed), and a forward action is
 swapped for the controller's better turn. No pose is ever read; ``trace`` (memory indices only,
 the memory agent's format) lets the evaluator explain a trial (diagnosis.py).
 """
 
 from __future__ import annotations
+
+from collections.abc import Iterator
 
 import numpy as np
 import torch
@@ -88,6 +91,7 @@ class NavAgent:
         self.hits, self.bump, self.queue = 0, False, []
         self.goal_p = (0.0, 0.0)  # P(same place), P(reachable) of the last view and the goal
         self.view_cost = float("inf")  # the cheapest path cost from the view's same-place nodes
+        self._matched: np.ndarray | None = None  # the view ``_match`` was searched for
 
     def bumped(self) -> None:
         """The last move was blocked (called by the trial loop)."""
@@ -144,10 +148,7 @@ class NavAgent:
         # the mean of the controller's distributions toward every reachable node up to the
         # waypoint: one target a few turns ahead is a coin flip between left and right (dev
         # episode A oscillated), the path's nodes together agree
-        probs = np.exp(logits - logits.max(1, keepdims=True))
-        probs = (probs / probs.sum(1, keepdims=True)).mean(0)
-        probs[NOOP] = -1.0  # a no-op never brings the waypoint closer
-        return int(np.argmax(probs))
+        return int(np.argmax(mean_probs(logits)))
 
     # ---- parts ----------------------------------------------------------------------------
 
@@ -163,11 +164,19 @@ class NavAgent:
         self.to_goal = reverse_memory.cost_to(np.asarray(self.goal_nodes))
         self._walker = reverse_memory
 
+    def _matches(self, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The view's ``localise`` nearest nodes and the head's P(same place) of each, searched
+        once per view (localising, the stop and a bump's edges all ask)."""
+        if self._matched is not u:
+            found = top_k(self.u @ u, self.cfg.localise)
+            p = self.scorer.near(np.repeat(u[None], len(found), 0), self.u[found])
+            self._matched, self._match = u, (found, p)
+        return self._match
+
     def _localise(self, u: np.ndarray, replan: bool) -> None:
         """Set ``node`` (and ``at``, its index in ``plan``), replanning when it is off the plan."""
         cfg = self.cfg
-        found = top_k(self.u @ u, cfg.localise)
-        p = self.scorer.near(np.repeat(u[None], len(found), 0), self.u[found])
+        found, p = self._matches(u)
         # a node without a path to the goal is no use to plan from: the best one with a path
         p = np.where(np.isfinite(self.to_goal[found]), p, p - 1.0)
         if not replan:
@@ -216,30 +225,35 @@ class NavAgent:
         hit = np.flatnonzero(self.cost.indices[lo:hi] == b)
         return int(lo + hit[0]) if len(hit) else None
 
-    def _next_move(self, path: list[int]) -> tuple[int, int] | None:
-        """(index in ``path`` of the node the first recorded action leads to, that action),
-        same-place hops before it skipped; None if the path has no action."""
+    def _moves(self, path: list[int]) -> Iterator[tuple[int, int, int]]:
+        """(hop index k, edge index, action) of each recorded action along ``path`` (the hop
+        path[k] -> path[k + 1]); same-place hops are skipped."""
         for k, (a, b) in enumerate(zip(path[:-1], path[1:], strict=False)):
             e = self._edge(a, b)
             if e is not None and self.memory.label[e] != SAME_PLACE:
-                return k + 1, int(self.memory.label[e])
+                yield k, e, int(self.memory.label[e])
+
+    def _next_move(self, path: list[int]) -> tuple[int, int] | None:
+        """(index in ``path`` of the node the first recorded action leads to, that action),
+        same-place hops before it skipped; None if the path has no action."""
+        for k, _, action in self._moves(path):
+            return k + 1, action
         return None
 
     def _recorded(self, path: list[int]) -> list[int]:
-        out = []
-        for a, b in zip(path[:-1], path[1:], strict=False):
-            e = self._edge(a, b)
-            if e is not None and self.memory.label[e] != SAME_PLACE:
-                out.append(int(self.memory.label[e]))
-        return out
+        return [action for _, _, action in self._moves(path)]
 
     def _fail_first_forward(self, path: list[int]) -> None:
-        for a, b in zip(path[:-1], path[1:], strict=False):
-            e = self._edge(a, b)
-            if e is not None and self.memory.label[e] == FORWARD:
-                self.cost.data[e] = FAILED
-                self._costs()
+        for _, e, action in self._moves(path):
+            if action == FORWARD:
+                self._fail([e])
                 return
+
+    def _fail(self, edges: list[int]) -> None:
+        """Tried and blocked: these edges cost FAILED for the rest of this trial."""
+        if edges:
+            self.cost.data[edges] = FAILED
+            self._costs()
 
     def _goal_score(self, u: np.ndarray) -> bool:
         """Score the view against the goal (kept for the stop and the trace); True when the
@@ -260,8 +274,7 @@ class NavAgent:
         """The stop rule: ``stop_steps`` views in a row past ``stop_p``, and near a goal node:
         the located node (``stop_where=node``) or any of the view's ``localise`` nearest frames
         that the head takes for the same place (``view``) at most ``stop_hops`` from one."""
-        found = top_k(self.u @ u, self.cfg.localise)
-        p = self.scorer.near(np.repeat(u[None], len(found), 0), self.u[found])
+        found, p = self._matches(u)
         same = found[p >= self.cfg.closure_p]
         self.view_cost = float(self.to_goal[same].min()) if len(same) else float("inf")
         cost = self.view_cost if self.cfg.stop_where == "view" else self.to_goal[self.node]
@@ -278,6 +291,15 @@ class NavAgent:
                 "view_to_goal": _finite(self.view_cost),
             }
         )
+
+
+def mean_probs(logits: np.ndarray) -> np.ndarray:
+    """(N, 4) controller logits toward N targets -> (4,) the mean of their softmaxes, the
+    no-op set to -1 (it never brings a target closer)."""
+    probs = np.exp(logits - logits.max(1, keepdims=True))
+    probs = (probs / probs.sum(1, keepdims=True)).mean(0)
+    probs[NOOP] = -1.0
+    return probs
 
 
 def _finite(x: float) -> float | None:

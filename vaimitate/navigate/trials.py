@@ -37,6 +37,17 @@ SPIN_STEPS = 48
 """spun in place: this many consecutive actions without moving 1 cm (two full turns at 15°)"""
 
 
+def longest_still(trajectory: list[list[float]]) -> int:
+    """(T, 3) poses -> the longest run of consecutive actions after which the robot had not
+    moved 1 cm (turns in place, blocked moves, no-ops)."""
+    traj = np.asarray(trajectory, np.float64).reshape(-1, 3)
+    best = run = 0
+    for still in np.hypot(*np.diff(traj[:, :2], axis=0).T) < 0.01:
+        run = run + 1 if still else 0
+        best = max(best, run)
+    return best
+
+
 @dataclass
 class Trial:
     method: str
@@ -75,15 +86,8 @@ class Trial:
 
     @property
     def longest_spin(self) -> int:
-        """The longest run of consecutive actions after which the robot had not moved 1 cm
-        (turns in place, blocked moves, no-ops)."""
-        traj = np.asarray(self.trajectory, np.float64).reshape(-1, 3)
-        still = np.hypot(*np.diff(traj[:, :2], axis=0).T) < 0.01
-        best = run = 0
-        for s in still:
-            run = run + 1 if s else 0
-            best = max(best, run)
-        return best
+        """See ``longest_still``."""
+        return longest_still(self.trajectory)
 
     @property
     def spl(self) -> float:
