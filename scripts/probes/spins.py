@@ -7,7 +7,8 @@ For each trial of ``trials.json``: its longest run of actions without moving 1 c
 ``spun in place`` rule of trials.py, from the trajectory) and, from its diagnosis, the mean
 error of the located node and whether it followed a closure more than 1 m off. Prints the
 failed trials, those with a run of ``SPIN_STEPS`` or more, the median located-node error of the
-failed ones, and the trials that followed a closure over 1 m. The controls: a trajectory that
+failed ones, the trials that followed a closure over 1 m, and how far apart the followed wrong
+closures were. The controls: a trajectory that
 never moves counts as one long run, one that moves at every step as none (checked first).
 """
 
@@ -41,6 +42,13 @@ def main() -> None:
     if errors:
         print(f"median located-node error of the failed trials: {np.median(errors):.3f} m")
     print(f"{len(far)} trials followed a closure more than 1 m off")
+    followed = [w["m"] for t in trials for w in t["diagnosis"].get("wrong_edges", [])]
+    if followed:
+        near = sum(m <= 1.0 for m in followed)
+        print(
+            f"followed wrong closures (over 0.5 m or 45 deg): {len(followed)}, {near} of them "
+            f"at most 1 m apart (median {np.median(followed):.2f} m)"
+        )
 
 
 if __name__ == "__main__":
