@@ -86,6 +86,16 @@ def main() -> None:
     ]
     ins = np.concatenate([v[0][: len(v[1])] for v in views])
     gp = np.concatenate([v[1][: len(v[0])] for v in views])
+    cost = np.concatenate(
+        [
+            np.array([np.inf if c is None else c for c in t["diagnosis"]["to_goal"]])[: len(v[0])]
+            for t, v in zip(trials, views, strict=True)
+        ]
+    )
+    print(
+        f"located node's cost to the goal at the views inside: median {np.median(cost[ins]):.1f}, "
+        f"{np.mean(cost[ins] > 40):.0%} over 40, {np.mean(cost[ins] <= 10):.0%} within 10"
+    )
     print(
         f"{len(ins)} views, {ins.sum()} inside the region; AUC of inside against the goal "
         f"score: P(same place) {auc(ins, gp[:, 0]):.3f}, P(reachable) {auc(ins, gp[:, 1]):.3f}"
