@@ -293,3 +293,33 @@ def test_a_bump_fails_every_forward_edge_of_the_place_in_a_real_room(
     forward = [e for e in forward if e is not None and agent.memory.label[e] == FORWARD]
     assert forward and all(agent.cost.data[e] == FAILED for e in forward)
     assert action in (1, 2) and not (agent.memory.cost.data == FAILED).any()
+
+
+STUCK_POSE = (-1.6118, -2.4415, 2.503)
+"""a pose of the default room where forward and turn_right are blocked, turn_left free (one
+dev trial, results/nav-dev5, episode D, stayed there for 110 steps)"""
+
+
+def test_a_blocked_turn_is_not_repeated_in_a_real_room(
+    world: World, tiny_checkpoints: dict[str, Path]
+) -> None:
+    system = load_system(tiny_checkpoints["ours"])
+    agent = make_nav_agent(system, tiny_checkpoints["ours"], NavConfig(execute="macro", stop_p=1.0))
+    pose, turn = STUCK_POSE, 1
+    for a, blocked in ((FORWARD, True), (1, True), (2, False)):  # the room has not changed
+        world.robot.set_pose(*pose)
+        assert world.step(a) == blocked
+    world.robot.set_pose(*pose)
+    view = to_model_view(world.render()[None])[0]
+    agent.reset(view, np.random.default_rng(0))
+    agent.act(view)
+    # every plan from here says: that turn, then forward (what kept the dev trial in place);
+    # the planner is pinned so that only the rule under test decides
+    agent._macro = lambda path: ([turn, FORWARD], [None, None], 0)
+    agent.queue, agent.edges, agent.last = [], [], turn
+    world.robot.set_pose(*pose)
+    assert world.step(turn)
+    agent.bumped()
+    first = agent.act(view)
+    assert first == 3 - turn  # the other turn: the blocked one and forward are not tried again
+    assert not world.step(first) and world.pose != pose

@@ -7,7 +7,7 @@ from dataclasses import dataclass, field
 
 @dataclass(frozen=True)
 class ReachConfig:
-    """`fit`'s last stage: heads on frozen features for the `nav` agent (learn/reach.py)."""
+    """`fit`'s last stage: heads on frozen features for the `nav` agent (learn/reach_stage.py)."""
 
     enabled: bool = True
     """train the reachability head and the local controller after the main fit"""
@@ -32,6 +32,16 @@ class ReachConfig:
     sure negatives (other segments' frames are far with weight 1)"""
     controller_gap: int = 4
     """the local controller learns the first movement action toward frames 1..this ahead"""
+    encoder: str = "features"
+    """what the heads read: features (the checkpoint's frozen unit features φ/‖φ‖) or pixels
+    (a CNN of the same shape trained on the frames for the gap bins first, SPTM's retrieval
+    network; the nav stack then uses its embeddings everywhere; models/reach.py)"""
+    encoder_steps: int = 6000
+    """encoder=pixels: optimiser steps of the encoder's training"""
+    encoder_batch: int = 256
+    """encoder=pixels: pairs per batch"""
+    encoder_lr: float = 3e-4
+    """encoder=pixels: Adam learning rate"""
 
 
 @dataclass(frozen=True)

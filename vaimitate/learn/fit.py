@@ -8,7 +8,7 @@ A run folder holds:
                          goal use (switch-step accuracy, accuracy by horizon), and ``reach``:
                          the reach stage's calibration on held-out segments
 
-The reach stage (learn/reach.py) runs after the main fit: heads on the frozen features for the
+The reach stage (learn/reach_stage.py) runs after the main fit: heads on the frozen features for the
 `nav` agent, saved in last.ckpt under the key ``reach``.
 """
 
@@ -33,7 +33,8 @@ from vaimitate.config import FitConfig, from_dict, to_dict
 from vaimitate.data.datamodule import WindowDataModule, window_starts
 from vaimitate.data.frames import MemoryFrames, load_catalog
 from vaimitate.learn.progress import progress_callbacks, quiet
-from vaimitate.learn.reach import check_reach_config, fit_reach, load_heads, save_heads
+from vaimitate.learn.reach import check_reach_config
+from vaimitate.learn.reach_stage import fit_reach, load_heads, save_heads
 from vaimitate.learn.system import FORWARD_LOSSES, MODELS, VARSystem
 from vaimitate.models import FUSIONS
 
@@ -212,7 +213,7 @@ def fit(
 
 
 def reach_stage(checkpoint: Path, data: Path, cfg: FitConfig) -> dict[str, Any]:
-    """Train the reach heads on ``checkpoint``'s frozen features (learn/reach.py), save them
+    """Train the reach heads on ``checkpoint``'s features (learn/reach_stage.py), save them
     into it, and put their calibration in the run's summary.json under ``reach``."""
     system = load_system(checkpoint)
     cat = load_catalog(data)

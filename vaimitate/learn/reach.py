@@ -1,7 +1,8 @@
-"""`fit`'s reach stage: a reachability head and a local controller on frozen features.
+"""`fit`'s reach stage, its parts: pair labels, a reachability head and a local controller.
 
-After the main fit, every frame of the dataset is encoded once by the trained state model
-(unit features u = φ/‖φ‖), and two small heads (models/reach.py) learn from pairs of them:
+After the main fit, every frame of the dataset is encoded once (by the trained state model:
+unit features u = φ/‖φ‖, or by a pixel encoder), and two small heads (models/reach.py) learn
+from pairs of them:
 
 - reachability: gap-bin labels (``gap_bins``). Positives are pairs of one training segment
   0..max_gap actions apart (i before j). Negatives are pairs of two different segments (weight
@@ -11,28 +12,28 @@ After the main fit, every frame of the dataset is encoded once by the trained st
 - local controller: the first movement action from frame i toward frame i + g, g in
   1..controller_gap, of one segment (a no-op first is skipped to the next recorded move).
 
-The heads are saved in the checkpoint under ``reach`` (``attach`` loads them); their
+learn/reach_stage.py runs the stage (and, for ``reach.encoder=pixels``, trains the pixel
+encoder the heads then read) and saves the heads in the checkpoint under ``reach``; their
 calibration on held-out segments against recorded pose distance is returned for summary.json
 (poses label the report only, never a training pair).
 """
 
 from __future__ import annotations
 
-import time
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 import torch
 import torch.nn.functional as F
 
-from vaimitate.config import NOOP, ConfigError, ReachConfig, from_dict, to_dict
-from vaimitate.data.datamodule import segment_spans, split_segments
+from vaimitate.config import NOOP, ConfigError, ReachConfig
 from vaimitate.data.frames import Catalog
 from vaimitate.models.reach import PairHeads, gap_bins
 
 FAR = -1
 """gap label of a pair that is far (another segment, or far apart in one)"""
+ENCODERS = ("features", "pixels")
+"""reach.encoder: what the heads read (learn/reach_stage.py)"""
 DIST_BINS_M = (0.0, 0.25, 0.5, 1.0, 2.0, float("inf"))
 """calibration: true distance bins of the held-out pairs"""
 
@@ -47,8 +48,14 @@ def check_reach_config(cfg: ReachConfig) -> None:
             "reach needs 0 <= near < reach < max_gap < far_gap, got "
             f"{cfg.near}, {cfg.reach}, {cfg.max_gap}, {cfg.far_gap}"
         )
-    if not 0 <= cfg.far_weight <= 1 or cfg.lr <= 0:
-        raise ConfigError("reach.far_weight must be in [0, 1] and reach.lr positive")
+    if not 0 <= cfg.far_weight <= 1 or cfg.lr <= 0 or cfg.encoder_lr <= 0:
+        raise ConfigError(
+            "reach.far_weight must be in [0, 1] and reach.lr and reach.encoder_lr positive"
+        )
+    if cfg.encoder not in ENCODERS:
+        raise ConfigError(f"unknown reach.encoder '{cfg.encoder}' (valid: {', '.join(ENCODERS)})")
+    if cfg.encoder_steps < 0 or cfg.encoder_batch < 1:
+        raise ConfigError("reach.encoder_steps must be >= 0 and reach.encoder_batch >= 1")
 
 
 class Frames:
@@ -207,45 +214,3 @@ def unit_features(system: torch.nn.Module, frames: np.ndarray, batch: int = 2048
         obs = torch.from_numpy(np.ascontiguousarray(frames[lo : lo + batch]))[:, None]
         out.append(F.normalize(system.encode(obs).float(), dim=-1).cpu().numpy())
     return np.concatenate(out) if out else np.zeros((0, 1), np.float32)
-
-
-def fit_reach(
-    system: torch.nn.Module,
-    frames: np.ndarray,
-    cat: Catalog,
-    cfg: ReachConfig,
-    seed: int,
-    val_fraction: float,
-) -> tuple[PairHeads, dict[str, Any]]:
-    """frames: (F, 42, 42) uint8, all of ``cat``'s. Encode every frame, train both heads on the
-    fit's training segments (the same seeded split) and calibrate them on its validation
-    segments -> (heads, the summary's ``reach`` dict)."""
-    check_reach_config(cfg)
-    start = time.perf_counter()
-    u = torch.from_numpy(unit_features(system, frames))  # (F, D)
-    spans = segment_spans(cat)
-    train, val = split_segments(len(spans), val_fraction, seed)
-    heads = train_heads(u, cat, spans[train], cfg, seed)
-    report = calibration(heads, u, cat, spans[val], cfg, seed) if len(val) else {}
-    report["seconds"] = round(time.perf_counter() - start, 1)
-    return heads, report
-
-
-def save_heads(ckpt_path: Path, heads: PairHeads, cfg: ReachConfig, report: dict) -> None:
-    """Write the heads into the checkpoint file (atomically) under the key ``reach``."""
-    ckpt = torch.load(ckpt_path, map_location="cpu", weights_only=False)
-    ckpt["reach"] = {"cfg": to_dict(cfg), "state_dict": heads.state_dict(), "report": report}
-    tmp = ckpt_path.with_suffix(".tmp")
-    torch.save(ckpt, tmp)
-    tmp.replace(ckpt_path)
-
-
-def load_heads(ckpt: dict[str, Any], dim: int) -> tuple[PairHeads, ReachConfig] | None:
-    """The heads a checkpoint dict carries, or None (a checkpoint from before the stage)."""
-    blob = ckpt.get("reach")
-    if not blob:
-        return None
-    cfg = from_dict(ReachConfig, blob["cfg"])
-    heads = PairHeads(dim, cfg.hidden)
-    heads.load_state_dict(blob["state_dict"])
-    return heads.eval(), cfg

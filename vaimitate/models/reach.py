@@ -10,6 +10,9 @@ Both read a pair (u_i, u_j) of unit features φ/‖φ‖ of two views, i before 
   most a few actions apart: a memoryless short-horizon policy (SPTM's locomotion network,
   ViNG's and GNM's local controller), trained on nothing else.
 
+With ``reach.encoder=pixels`` the heads read the embeddings of their own ``PixelEncoder``, a
+CNN trained on the frames for the gap bins (learn/reach_encoder.py), instead of φ.
+
 Plain modules: learn/reach.py trains them, navigate/nav_agent.py uses them.
 """
 
@@ -77,10 +80,30 @@ class LocalController(PairMLP):
         super().__init__(dim, N_ACTIONS, hidden)
 
 
-class PairHeads(nn.Module):
-    """Both heads, as one module saved under the checkpoint's ``reach`` key."""
+class PixelEncoder(nn.Module):
+    """(N, 1, 42, 42) uint8 frames -> (N, D): the state-transition network's trunk without the
+    action input (4 × [conv 3×3 stride 2 + ELU], 32 channels, 42 -> 21 -> 11 -> 6 -> 3), FC
+    288 -> 256 + ELU, FC 256 -> D."""
 
-    def __init__(self, dim: int, hidden: int = 256) -> None:
+    def __init__(self, dim: int) -> None:
+        super().__init__()
+        layers: list[nn.Module] = []
+        for c_in in (1, 32, 32, 32):
+            layers += [nn.Conv2d(c_in, 32, 3, 2, 1), nn.ELU()]
+        self.net = nn.Sequential(
+            *layers, nn.Flatten(), nn.Linear(288, 256), nn.ELU(), nn.Linear(256, dim)
+        )
+
+    def forward(self, frames: Tensor) -> Tensor:
+        return self.net(frames.float() / 127.5 - 1.0)
+
+
+class PairHeads(nn.Module):
+    """Both heads (and their pixel encoder, if any), one module saved under the checkpoint's
+    ``reach`` key."""
+
+    def __init__(self, dim: int, hidden: int = 256, pixels: bool = False) -> None:
         super().__init__()
         self.reach = ReachHead(dim, hidden)
         self.controller = LocalController(dim, hidden)
+        self.encoder = PixelEncoder(dim) if pixels else None

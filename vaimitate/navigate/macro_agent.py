@@ -37,12 +37,17 @@ class MacroNavAgent(NavAgent):
         self.edges: list[int | None] = []  # each queued action's forward edge (None: a turn)
         self.moving: int | None = None  # the forward edge the last action followed
         self.last_home = -1  # the last action homing on the goal took
+        self.blocked: set[int] = set()  # actions blocked at this pose (cleared by a real move)
+        self.last = -1  # the last action taken
 
     def act(self, obs: np.ndarray) -> int:
         u = self._unit(obs)
         if self.bump:
             self._fail_blocked(u)
             self.queue = []
+            self.blocked.add(self.last)
+        else:
+            self.blocked.clear()
         self._goal_score(u)
         if not self.queue:
             self._localise(u, self.bump or not self.plan or not self.advanced)
@@ -59,10 +64,19 @@ class MacroNavAgent(NavAgent):
             action, self.moving = self.queue.pop(0), self.edges.pop(0)
         else:  # no path from here: turn and look again
             action, self.moving = int(self.rng.integers(1, 3)), None
-        if self.bump and action == FORWARD:  # pushing on would be blocked again
-            action, self.moving, self.queue, self.edges = int(self.rng.integers(1, 3)), None, [], []
-        self.bump = False
+        if action in self.blocked or (self.bump and action == FORWARD):
+            action, self.moving, self.queue, self.edges = self._unblocked(), None, [], []
+        self.bump, self.last = False, action
         return action
+
+    def _unblocked(self) -> int:
+        """A random turn not blocked at this pose (forward if both are). Why: at some poses
+        against furniture a turn one way is blocked too (the wheels touch), and a plan that
+        began with that turn repeated it until the trial ended (dev: 110 steps in one pose)."""
+        turns = [a for a in (1, 2) if a not in self.blocked]
+        if not turns:
+            return FORWARD if FORWARD not in self.blocked else int(self.rng.integers(1, 3))
+        return turns[int(self.rng.integers(0, len(turns)))]
 
     def _home(self, u: np.ndarray) -> int:
         """The local controller's movement action toward the goal view and its nodes (the

@@ -34,6 +34,7 @@ import torch
 import torch.nn.functional as F
 
 from vaimitate.config import NOOP, NavConfig
+from vaimitate.learn.reach_stage import embed
 from vaimitate.learn.system import VARSystem
 from vaimitate.navigate.agents import STOP, _tensor, method_name
 from vaimitate.navigate.goal import attach_goal
@@ -153,7 +154,11 @@ class NavAgent:
     # ---- parts ----------------------------------------------------------------------------
 
     def _unit(self, view: np.ndarray) -> np.ndarray:
+        """view: (42, 42) uint8 -> (D,) the unit features the heads read (φ/‖φ‖, or the reach
+        stage's pixel embedding); keeps φ for the inverse controller."""
         self.phi_view = self.system.encode(_tensor(view)).float()  # (1, D)
+        if self.scorer.heads.encoder is not None:
+            return embed(self.scorer.heads.encoder, view[None])[0]
         return F.normalize(self.phi_view, dim=-1)[0].cpu().numpy()
 
     def _costs(self) -> None:

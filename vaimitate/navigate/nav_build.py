@@ -9,6 +9,7 @@ NavAgent (nav_agent.py: tracking, execute replay | closed | edge), MacroNavAgent
 from __future__ import annotations
 
 import hashlib
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -18,6 +19,7 @@ from vaimitate.config import ConfigError, NavConfig
 from vaimitate.data.frames import Catalog, MemoryFrames, load_catalog
 from vaimitate.data.validate import DatasetError
 from vaimitate.learn.fit import FitError
+from vaimitate.learn.reach_stage import embed
 from vaimitate.learn.system import VARSystem
 from vaimitate.navigate.filter_agent import FilterNavAgent
 from vaimitate.navigate.graph import build_graph
@@ -84,34 +86,50 @@ def check_nav_config(cfg: NavConfig) -> None:
         )
 
 
+def _cached(cache: Path, rows: int, compute: Callable[[], np.ndarray]) -> np.ndarray:
+    """A (rows, D) float32 array from ``cache``, or computed and saved there atomically."""
+    try:
+        out = np.load(cache)
+        if out.shape[0] == rows and out.dtype == np.float32:
+            return out
+    except (OSError, ValueError, EOFError):
+        pass
+    out = compute()
+    cache.parent.mkdir(exist_ok=True)
+    tmp = cache.with_suffix(".tmp.npy")
+    np.save(tmp, out)
+    tmp.replace(cache)
+    return out
+
+
 def node_features(
     system: VARSystem, checkpoint: Path, folder: Path, cat: Catalog
 ) -> tuple[np.ndarray, np.ndarray]:
-    """(F, D) φ of every frame and (F, D) its unit features, φ cached beside the shards by
-    checkpoint and data (the inverse model reads φ, everything else the unit features)."""
+    """(F, D) φ of every frame and (F, D) the unit features the heads read (φ/‖φ‖, or the
+    reach stage's pixel embeddings), cached beside the shards by checkpoint and data (the
+    inverse model reads φ, everything else the unit features)."""
     key = hashlib.sha256(Path(checkpoint).read_bytes())
     key.update(cat.fingerprint.encode())
-    cache = folder / ".cache" / f"nav-phi-{key.hexdigest()[:16]}.npy"
-    phi = None
-    try:
-        phi = np.load(cache)
-        if phi.shape[0] != len(cat.action) or phi.dtype != np.float32:
-            phi = None
-    except (OSError, ValueError, EOFError):
-        pass
-    if phi is None:
-        frames = MemoryFrames(cat, folder / ".cache").array
+    cache = folder / ".cache"
+
+    def frames() -> np.ndarray:
+        return MemoryFrames(cat, cache).array
+
+    def phi_of_frames() -> np.ndarray:
         with torch.no_grad():
-            phi = np.concatenate(
+            f = frames()
+            return np.concatenate(
                 [
-                    system.encode(torch.from_numpy(frames[lo : lo + 2048])[:, None]).float().numpy()
-                    for lo in range(0, len(frames), 2048)
+                    system.encode(torch.from_numpy(f[lo : lo + 2048])[:, None]).float().numpy()
+                    for lo in range(0, len(f), 2048)
                 ]
             )
-        cache.parent.mkdir(exist_ok=True)
-        tmp = cache.with_suffix(".tmp.npy")
-        np.save(tmp, phi)
-        tmp.replace(cache)
+
+    n, tag = len(cat.action), key.hexdigest()[:16]
+    phi = _cached(cache / f"nav-phi-{tag}.npy", n, phi_of_frames)
+    encoder = system.reach_heads.encoder
+    if encoder is not None:
+        return phi, _cached(cache / f"nav-emb-{tag}.npy", n, lambda: embed(encoder, frames()))
     unit = phi / np.maximum(np.linalg.norm(phi, axis=1, keepdims=True), 1e-12)
     return phi, unit.astype(np.float32)
 
