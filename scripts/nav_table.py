@@ -48,7 +48,7 @@ def main() -> None:
     rows = [
         row(f)
         for f in sorted(root.iterdir())
-        if (f / "trials.json").is_file() and f.name.startswith("nav-")
+        if (f / "trials.json").is_file() and f.name.startswith(("nav-", "px-"))
     ]
     head = [
         "Run",
@@ -78,19 +78,25 @@ def main() -> None:
         ]
         print("| " + " | ".join(cells) + " |")
     print()
-    for kind, label in (("ours", "Ours-C-N"), ("zsi", "ZSI"), ("inverse", "Inverse")):
+    groups = (
+        ("px-ours", "Ours-C-N+nav(pixels)"),
+        ("nav-ours", "Ours-C-N+nav"),
+        ("nav-zsi", "ZSI+nav"),
+        ("nav-inverse", "Inverse+nav"),
+    )
+    for prefix, label in groups:
         for episodes in ("default", "extended"):
             seeds = [
                 r
                 for r in rows
-                if r["name"].startswith(f"nav-{kind}-s") and r["name"].endswith(f"-{episodes}")
+                if r["name"].startswith(f"{prefix}-s") and r["name"].endswith(f"-{episodes}")
             ]
             if seeds:
                 k, n = sum(r["k"] for r in seeds), sum(r["n"] for r in seeds)
                 lo, hi = wilson(k, n)
                 each = ", ".join(f"{r['k']}/{r['n']}" for r in seeds)
                 print(
-                    f"- {label}+nav on {episodes}: {k}/{n} [{lo:.2f}, {hi:.2f}], mean success "
+                    f"- {label} on {episodes}: {k}/{n} [{lo:.2f}, {hi:.2f}], mean success "
                     f"{k / n:.3f} over {len(seeds)} seeds ({each})"
                 )
 

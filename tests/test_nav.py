@@ -175,7 +175,7 @@ def test_cli_nav_agent_end_to_end(tiny_checkpoints: dict[str, Path], tmp_path: P
     )
     assert res.exit_code == 0, res.output
     trials = json.loads((out / "trials.json").read_text())
-    assert {t["method"] for t in trials} == {"Ours-C-N+nav"}
+    assert {t["method"] for t in trials} == {"Ours-C-N+nav(pixels)"}
     assert all("goal_nodes" in t["diagnosis"] and "node_error" in t["diagnosis"] for t in trials)
     rows = json.loads((out / "summary.json").read_text())["rows"]
     assert "closure_precision" in rows[0]

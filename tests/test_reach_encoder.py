@@ -39,27 +39,36 @@ def test_the_pixel_encoder_learns_the_gap_bins(tiny_dataset: Path) -> None:
 def test_the_pixel_reach_stage_feeds_the_nav_stack(
     tiny_checkpoints: dict[str, Path], tiny_dataset: Path, tmp_path: Path
 ) -> None:
-    run = tmp_path / "run"
-    shutil.copytree(tiny_checkpoints["ours"].parents[1], run)
-    ckpt = run / "checkpoints" / "last.ckpt"
-    args = ["fit", "--data", str(tiny_dataset), "--stage", "reach", "--resume", str(ckpt)]
-    for s in ("reach.encoder=pixels", "reach.encoder_steps=10", "reach.encoder_batch=16"):
-        args += ["--set", s]
-    res = runner.invoke(app, args)
-    assert res.exit_code == 0, res.output
-    assert json.loads((run / "summary.json").read_text())["reach"]["encoder"] == "pixels"
+    ckpt = tiny_checkpoints["ours"]  # fit with the default reach stage: encoder=pixels
+    assert json.loads((ckpt.parents[1] / "summary.json").read_text())["reach"]["encoder"] == (
+        "pixels"
+    )
     system = load_system(ckpt)
     assert system.reach_heads.encoder is not None
     agent = make_nav_agent(system, ckpt, NavConfig(data=str(tiny_dataset), stop_p=1.0))
+    assert agent.name == "Ours-C-N+nav(pixels)"
     frames = MemoryFrames(load_catalog(tiny_dataset), None).array
     # a dataset frame seen as a view gets exactly its node's features: the pixel embedding
     for k in (0, 7, len(frames) - 1):
         assert np.allclose(agent._unit(frames[k]), agent.u[k], atol=1e-5)
-    phi_unit = unit_features(system, frames[:8])
-    assert not np.allclose(agent.u[:8], phi_unit, atol=1e-2)  # not φ
-    # the checkpoint from before keeps reading φ
-    plain = load_system(tiny_checkpoints["ours"])
+    assert not np.allclose(agent.u[:8], unit_features(system, frames[:8]), atol=1e-2)  # not φ
+    # the same checkpoint with heads on φ (reach.encoder=features): the stack reads φ
+    run = tmp_path / "run"
+    shutil.copytree(ckpt.parents[1], run)
+    copy = run / "checkpoints" / "last.ckpt"
+    args = ["fit", "--data", str(tiny_dataset), "--stage", "reach", "--resume", str(copy)]
+    res = runner.invoke(app, [*args, "--set", "reach.encoder=features"])
+    assert res.exit_code == 0, res.output
+    plain = load_system(copy)
     assert plain.reach_heads.encoder is None
+    agent = make_nav_agent(plain, copy, NavConfig(data=str(tiny_dataset), stop_p=1.0))
+    assert agent.name == "Ours-C-N+nav"
+    assert np.allclose(agent.u[:8], unit_features(plain, frames[:8]), atol=1e-5)
+    # heads saved before reach.encoder existed (no key) still load, as heads on φ
+    blob = torch.load(copy, map_location="cpu", weights_only=False)
+    del blob["reach"]["cfg"]["encoder"]
+    torch.save(blob, copy)
+    assert load_system(copy).reach_heads.encoder is None
 
 
 @pytest.mark.parametrize("setting", ["reach.encoder=bogus", "reach.encoder_lr=0"])
@@ -69,6 +78,11 @@ def test_bad_encoder_settings_are_one_line(tiny_dataset: Path, setting: str) -> 
     assert res.output.count("\n") == 1
 
 
-def test_heads_without_an_encoder_load_as_before(tiny_checkpoints: dict[str, Path]) -> None:
-    blob = torch.load(tiny_checkpoints["ours"], map_location="cpu", weights_only=False)
-    assert not any(k.startswith("encoder.") for k in blob["reach"]["state_dict"])
+def test_the_feature_distance_ablation_needs_heads_on_phi(
+    tiny_checkpoints: dict[str, Path], tiny_dataset: Path, tmp_path: Path
+) -> None:
+    args = ["evaluate", "--agent", "nav", "--checkpoint", str(tiny_checkpoints["ours"])]
+    args += ["--set", "nav.score=feature", "--set", f"nav.data={tiny_dataset}"]
+    res = runner.invoke(app, [*args, "--out", str(tmp_path / "x")])
+    assert res.exit_code != 0 and "reach.encoder=features" in res.output, res.output
+    assert len(res.output.strip().splitlines()) == 1

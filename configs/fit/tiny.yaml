@@ -9,3 +9,5 @@ reach:
   steps: 30
   batch_size: 64
   hidden: 32
+  encoder_steps: 20
+  encoder_batch: 16

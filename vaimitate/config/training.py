@@ -32,10 +32,11 @@ class ReachConfig:
     sure negatives (other segments' frames are far with weight 1)"""
     controller_gap: int = 4
     """the local controller learns the first movement action toward frames 1..this ahead"""
-    encoder: str = "features"
+    encoder: str = "pixels"
     """what the heads read: features (the checkpoint's frozen unit features φ/‖φ‖) or pixels
     (a CNN of the same shape trained on the frames for the gap bins first, SPTM's retrieval
-    network; the nav stack then uses its embeddings everywhere; models/reach.py)"""
+    network; the nav stack then uses its embeddings everywhere; models/reach.py). The default:
+    on dev, 31/50 trials against 15/50 on Ours-C-N's φ (README, the nav results)"""
     encoder_steps: int = 6000
     """encoder=pixels: optimiser steps of the encoder's training"""
     encoder_batch: int = 256

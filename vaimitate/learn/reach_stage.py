@@ -134,7 +134,8 @@ def load_heads(ckpt: dict[str, Any], dim: int) -> tuple[PairHeads, ReachConfig] 
     blob = ckpt.get("reach")
     if not blob:
         return None
-    cfg = from_dict(ReachConfig, blob["cfg"])
+    # heads saved before reach.encoder existed read φ (the key's default is pixels now)
+    cfg = from_dict(ReachConfig, {"encoder": "features", **blob["cfg"]})
     heads = PairHeads(dim, cfg.hidden, pixels=cfg.encoder == "pixels")
     heads.load_state_dict(blob["state_dict"])
     return heads.eval(), cfg

@@ -65,7 +65,9 @@ class NavAgent:
     ):
         """phi: (F, D) the nodes' φ (needed by ``controller=inverse`` only)."""
         self.system, self.scorer, self.memory, self.cfg = system, scorer, graph, cfg
-        self.name = f"{method_name(system)}+nav"
+        # the stack on its own pixel encoder reads nothing of the checkpoint's φ: say so
+        pixels = scorer.heads.encoder is not None
+        self.name = f"{method_name(system)}+nav{'(pixels)' if pixels else ''}"
         self.u = graph.feats  # (F, D) unit features of the nodes
         self.phi = phi
         self.trace: list[dict] = []

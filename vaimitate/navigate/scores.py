@@ -17,6 +17,7 @@ from collections.abc import Callable
 import numpy as np
 import torch
 
+from vaimitate.config import ConfigError
 from vaimitate.learn.system import VARSystem
 from vaimitate.models.reach import PairHeads
 
@@ -58,6 +59,11 @@ class FeatureScore(HeadScore):
     """logistic scale in unit distance: P goes from 0.27 to 0.73 over 2 * 0.03"""
 
     def __init__(self, system: VARSystem, heads: PairHeads):
+        if heads.encoder is not None:  # the threshold was calibrated on φ, not on these
+            raise ConfigError(
+                "nav.score=feature needs a checkpoint whose reach stage read φ: "
+                "fit --stage reach --set reach.encoder=features"
+            )
         super().__init__(system, heads)
         self.threshold = float(system.stop_threshold)
 
