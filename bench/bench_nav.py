@@ -8,7 +8,8 @@ the head on each, the aligned-window check); the bare one is the memory agent's 
 neighbours over the same features (the same F x F similarities, no head, no check).
 Per view: ours is ``NavAgent.act`` (encode, re-localise, stop test, plan, waypoint, controller)
 on recorded views of the dataset; the bare one is what every learned agent pays per view,
-the encoding and one similarity search over the nodes. Rendering is left out of both.
+the encoding (φ, or the reach stage's pixel encoder: what the nodes hold) and one similarity
+search over the nodes. Rendering is left out of both.
 """
 
 from __future__ import annotations
@@ -19,12 +20,11 @@ import time
 from pathlib import Path
 
 import numpy as np
-import torch
 
 from vaimitate.config import NavConfig
 from vaimitate.data.frames import MemoryFrames, load_catalog
 from vaimitate.learn.fit import load_system
-from vaimitate.navigate.agents import _tensor
+from vaimitate.learn.reach_stage import view_features
 from vaimitate.navigate.graph import verified_closures
 from vaimitate.navigate.memory import mutual_neighbours, top_k
 from vaimitate.navigate.nav_build import make_nav_agent, node_features
@@ -61,10 +61,9 @@ def main(argv: list[str] | None = None) -> dict:
         agent.act(v)
     ours_step = (time.perf_counter() - start) / len(views)
     start = time.perf_counter()
-    with torch.no_grad():
-        for v in views:
-            phi = torch.nn.functional.normalize(system.encode(_tensor(v)).float(), dim=-1)
-            top_k(u @ phi[0].numpy(), cfg.localise)
+    for v in views:
+        q = view_features(system, system.reach_heads, v[None])[0]
+        top_k(u @ q, cfg.localise)
     bare_step = (time.perf_counter() - start) / len(views)
     res = {
         "frames": len(u),

@@ -257,7 +257,9 @@ def fit(
     ] = "all",
 ) -> None:
     """Train the forward, inverse and policy models on goal-relabelled windows, then the
-    reachability head and local controller of the `nav` agent (settings: --set reach.KEY=V)."""
+    reach stage of the `nav` agent: a pixel encoder (reach.encoder=pixels, the default; or
+    reach.encoder=features to read φ), a reachability head and a local controller (settings:
+    --set reach.KEY=V)."""
     with clean_errors():
         from vaimitate.learn.fit import fit as run_fit
 
@@ -296,8 +298,8 @@ def evaluate(
         list[str] | None,
         typer.Option(
             help="random | inverse | zsi | ours | memory | nav (repeatable; default: the "
-            "checkpoints' models; memory, nav: each checkpoint's features planning on its "
-            "exploration data; nav needs the fit's reach heads)."
+            "checkpoints' models; memory, nav: planning on each checkpoint's exploration "
+            "data, memory on φ, nav on its reach stage's encoder; nav needs the reach heads)."
         ),
     ] = None,
     episodes: Annotated[

@@ -157,10 +157,13 @@ class NavAgent:
 
     def _unit(self, view: np.ndarray) -> np.ndarray:
         """view: (42, 42) uint8 -> (D,) the unit features the heads read (φ/‖φ‖, or the reach
-        stage's pixel embedding); keeps φ for the inverse controller."""
-        self.phi_view = self.system.encode(_tensor(view)).float()  # (1, D)
-        if self.scorer.heads.encoder is not None:
-            return embed(self.scorer.heads.encoder, view[None])[0]
+        stage's pixel embedding); keeps φ for the inverse controller (only it reads φ on a
+        pixel checkpoint)."""
+        pixels = self.scorer.heads.encoder
+        if pixels is None or self.cfg.controller == "inverse":
+            self.phi_view = self.system.encode(_tensor(view)).float()  # (1, D)
+        if pixels is not None:
+            return embed(pixels, view[None])[0]
         return F.normalize(self.phi_view, dim=-1)[0].cpu().numpy()
 
     def _costs(self) -> None:
