@@ -57,6 +57,7 @@ def test_the_pixel_reach_stage_feeds_the_nav_stack(
     shutil.copytree(ckpt.parents[1], run)
     copy = run / "checkpoints" / "last.ckpt"
     args = ["fit", "--data", str(tiny_dataset), "--stage", "reach", "--resume", str(copy)]
+    args += ["--config", "tiny"]  # tiny reach settings: the stage takes this call's reach.*
     res = runner.invoke(app, [*args, "--set", "reach.encoder=features"])
     assert res.exit_code == 0, res.output
     plain = load_system(copy)
