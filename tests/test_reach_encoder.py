@@ -32,8 +32,11 @@ def test_the_pixel_encoder_learns_the_gap_bins(tiny_dataset: Path) -> None:
     assert np.mean(losses[-20:]) < 0.8 * np.mean(losses[:20]), (losses[:5], losses[-5:])
     e = embed(encoder, frames)
     assert e.shape == (len(frames), 32) and np.allclose(np.linalg.norm(e, axis=1), 1, atol=1e-5)
-    again, _ = train_encoder(frames, segment_spans(cat), cfg, seed=0, dim=32)
-    assert np.array_equal(embed(again, frames), e)  # same seed, same encoder
+    short = ReachConfig(hidden=32, encoder_steps=8, encoder_batch=64, encoder_lr=1e-3)
+    one, _ = train_encoder(frames, segment_spans(cat), short, seed=0, dim=32)
+    two, _ = train_encoder(frames, segment_spans(cat), short, seed=0, dim=32)
+    assert np.array_equal(embed(one, frames), embed(two, frames))  # same seed, same encoder
+    assert not np.array_equal(embed(one, frames), e)  # and training moved it
 
 
 def test_the_pixel_reach_stage_feeds_the_nav_stack(
