@@ -55,6 +55,8 @@ def fit_row(name: str, args: argparse.Namespace, log: Path) -> Path:
     if not (run_dir / "summary.json").exists():
         cmd = [*V, "fit", "--data", args.data, "--max-epochs", str(args.epochs)]
         cmd += ["--seed", str(args.seed), "--runs", "runs", "--name", run_dir.name, *ROWS[name]]
+        # no reach stage: the policy rows never read it, and its pixel encoder costs ~20 min
+        cmd += ["--set", "reach.enabled=false"]
         run(cmd, log)
     return run_dir
 
