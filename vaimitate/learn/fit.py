@@ -8,8 +8,8 @@ A run folder holds:
                          goal use (switch-step accuracy, accuracy by horizon), and ``reach``:
                          the reach stage's calibration on held-out segments
 
-The reach stage (learn/reach_stage.py) runs after the main fit: heads on the frozen features for the
-`nav` agent, saved in last.ckpt under the key ``reach``.
+The reach stage (learn/reach_stage.py) runs after the main fit: heads (and, by default, their
+pixel encoder) for the `nav` agent, saved in last.ckpt under the key ``reach``.
 """
 
 from __future__ import annotations

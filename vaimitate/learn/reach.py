@@ -207,10 +207,15 @@ def calibration(
 
 
 @torch.no_grad()
-def unit_features(system: torch.nn.Module, frames: np.ndarray, batch: int = 2048) -> np.ndarray:
-    """frames: (F, 42, 42) uint8 -> (F, D) float32 unit features of ``system.encode``."""
+def encode_frames(system: torch.nn.Module, frames: np.ndarray, batch: int = 2048) -> np.ndarray:
+    """frames: (F, 42, 42) uint8 -> (F, D) float32 φ of ``system.encode``, in batches."""
     out = []
     for lo in range(0, len(frames), batch):
         obs = torch.from_numpy(np.ascontiguousarray(frames[lo : lo + batch]))[:, None]
-        out.append(F.normalize(system.encode(obs).float(), dim=-1).cpu().numpy())
+        out.append(system.encode(obs).float().cpu().numpy())
     return np.concatenate(out) if out else np.zeros((0, 1), np.float32)
+
+
+def unit_features(system: torch.nn.Module, frames: np.ndarray, batch: int = 2048) -> np.ndarray:
+    """frames: (F, 42, 42) uint8 -> (F, D) float32 unit features φ/‖φ‖ of ``system.encode``."""
+    return F.normalize(torch.from_numpy(encode_frames(system, frames, batch)), dim=-1).numpy()

@@ -11,7 +11,7 @@ Both read a pair (u_i, u_j) of unit features φ/‖φ‖ of two views, i before 
   ViNG's and GNM's local controller), trained on nothing else.
 
 With ``reach.encoder=pixels`` the heads read the embeddings of their own ``PixelEncoder``, a
-CNN trained on the frames for the gap bins (learn/reach_encoder.py), instead of φ.
+CNN trained on the frames for the gap bins (learn/reach_stage.py), instead of φ.
 
 Plain modules: learn/reach.py trains them, navigate/nav_agent.py uses them.
 """

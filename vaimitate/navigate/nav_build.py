@@ -8,17 +8,18 @@ NavAgent (nav_agent.py: tracking, execute replay | closed | edge), MacroNavAgent
 
 from __future__ import annotations
 
+import functools
 import hashlib
 from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
-import torch
 
 from vaimitate.config import ConfigError, NavConfig
 from vaimitate.data.frames import Catalog, MemoryFrames, load_catalog
 from vaimitate.data.validate import DatasetError
 from vaimitate.learn.fit import FitError
+from vaimitate.learn.reach import encode_frames
 from vaimitate.learn.reach_stage import embed
 from vaimitate.learn.system import VARSystem
 from vaimitate.navigate.filter_agent import FilterNavAgent
@@ -103,31 +104,20 @@ def _cached(cache: Path, rows: int, compute: Callable[[], np.ndarray]) -> np.nda
 
 
 def node_features(
-    system: VARSystem, checkpoint: Path, folder: Path, cat: Catalog
-) -> tuple[np.ndarray, np.ndarray]:
-    """(F, D) φ of every frame and (F, D) the unit features the heads read (φ/‖φ‖, or the
-    reach stage's pixel embeddings), cached beside the shards by checkpoint and data (the
-    inverse model reads φ, everything else the unit features)."""
+    system: VARSystem, checkpoint: Path, folder: Path, cat: Catalog, need_phi: bool = False
+) -> tuple[np.ndarray | None, np.ndarray]:
+    """(F, D) φ of every frame (None unless ``need_phi`` or the heads read φ) and (F, D) the
+    unit features the heads read (φ/‖φ‖, or the reach stage's pixel embeddings), cached beside
+    the shards by checkpoint and data (the inverse controller reads φ, everything else the unit
+    features)."""
     key = hashlib.sha256(Path(checkpoint).read_bytes())
     key.update(cat.fingerprint.encode())
-    cache = folder / ".cache"
-
-    def frames() -> np.ndarray:
-        return MemoryFrames(cat, cache).array
-
-    def phi_of_frames() -> np.ndarray:
-        with torch.no_grad():
-            f = frames()
-            return np.concatenate(
-                [
-                    system.encode(torch.from_numpy(f[lo : lo + 2048])[:, None]).float().numpy()
-                    for lo in range(0, len(f), 2048)
-                ]
-            )
-
-    n, tag = len(cat.action), key.hexdigest()[:16]
-    phi = _cached(cache / f"nav-phi-{tag}.npy", n, phi_of_frames)
+    cache, n, tag = folder / ".cache", len(cat.action), key.hexdigest()[:16]
+    frames = functools.cache(lambda: MemoryFrames(cat, cache).array)  # read once, if at all
     encoder = system.reach_heads.encoder
+    phi = None
+    if need_phi or encoder is None:
+        phi = _cached(cache / f"nav-phi-{tag}.npy", n, lambda: encode_frames(system, frames()))
     if encoder is not None:
         return phi, _cached(cache / f"nav-emb-{tag}.npy", n, lambda: embed(encoder, frames()))
     unit = phi / np.maximum(np.linalg.norm(phi, axis=1, keepdims=True), 1e-12)
@@ -147,7 +137,7 @@ def make_nav_agent(system: VARSystem, checkpoint: Path, cfg: NavConfig) -> NavAg
     cat = load_catalog(folder)
     if system.data_fingerprint and cat.fingerprint != system.data_fingerprint:
         raise DatasetError(f"{folder} is not the dataset checkpoint {checkpoint} was fit on")
-    phi, u = node_features(system, checkpoint, folder, cat)
+    phi, u = node_features(system, checkpoint, folder, cat, cfg.controller == "inverse")
     scorer = SCORES[cfg.score](system, heads)
     graph = build_graph(scorer, u, cat, folder, cfg)
     if cfg.localiser == "filter":
