@@ -33,20 +33,21 @@ SPANS = np.array([[0, 9], [10, 19]])  # two segments: frames 0-9 and 10-29
 def test_reach_pairs_are_labelled_by_their_segments() -> None:
     cfg = ReachConfig(near=1, reach=2, max_gap=3, far_gap=12, far_weight=0.25)
     frames = Frames(SPANS, 30)
-    pairs, gap, weight = reach_pairs(frames, 3000, cfg, np.random.default_rng(0))
+    pairs, bins, weight = reach_pairs(frames, 3000, cfg, np.random.default_rng(0))
     seg = frames.seg
-    pos, far = gap >= 0, gap == FAR
-    assert (pos | far).all() and pos.any() and far.any()
-    # positives: one segment, i before j, 0..max_gap apart, weight 1
-    d = pairs[pos, 1] - pairs[pos, 0]
-    assert (seg[pairs[pos, 0]] == seg[pairs[pos, 1]]).all() and d.min() >= 0 and d.max() <= 3
-    assert (gap[pos] == d).all() and (weight[pos] == 1).all()
+    one = seg[pairs[:, 0]] == seg[pairs[:, 1]]
+    d = pairs[:, 1] - pairs[:, 0]
+    pos = one & (d >= 0) & (d <= 3)
+    assert pos.any() and (bins[~pos] == 3).all() and (~pos).any()
+    # positives: one segment, i before j, 0..max_gap apart, binned by gap, weight 1
+    assert d[pos].min() >= 0 and (bins[pos] == np.array([0, 0, 1, 2])[d[pos]]).all()
+    assert (weight[pos] == 1).all()
     # same-segment negatives only where a segment is long enough, at the lower weight
-    same = far & (seg[pairs[:, 0]] == seg[pairs[:, 1]])
-    assert same.any() and ((pairs[same, 1] - pairs[same, 0]) >= 12).all()
-    assert (weight[same] == 0.25).all() and (weight[far & ~same] == 1).all()
-    bins = gap_bins(torch.tensor([0, 1, 2, 3, 4, FAR]), near=1, reach=2, max_gap=3)
-    assert bins.tolist() == [0, 0, 1, 2, 3, 3]
+    same = one & ~pos
+    assert same.any() and (d[same] >= 12).all()
+    assert (weight[same] == 0.25).all() and (weight[~one] == 1).all()
+    gaps = gap_bins(torch.tensor([0, 1, 2, 3, 4, FAR]), near=1, reach=2, max_gap=3)
+    assert gaps.tolist() == [0, 0, 1, 2, 3, 3]
 
 
 def test_controller_labels_are_the_first_recorded_move() -> None:

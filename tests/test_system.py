@@ -109,7 +109,7 @@ def test_unknown_keys_list_the_valid_ones() -> None:
         VARSystem(FitConfig(fusion="film"))
     with pytest.raises(ValueError, match="far-rate, youden"):
         VARSystem(FitConfig(stop_rule="median"))
-    with pytest.raises(ValueError, match="pose, steps"):
+    with pytest.raises(ValueError, match="odometry, pose, pose-across, steps"):
         VARSystem(FitConfig(stop_pairs="gap"))
 
 

@@ -100,6 +100,17 @@ def main() -> None:
         f"{len(ins)} views, {ins.sum()} inside the region; AUC of inside against the goal "
         f"score: P(same place) {auc(ins, gp[:, 0]):.3f}, P(reachable) {auc(ins, gp[:, 1]):.3f}"
     )
+    # a threshold on the score can stop inside only where the view scored higher inside the
+    # region than anywhere on the way to it
+    ahead = 0
+    for t in trials:
+        ok = inside(t, goals[t["episode"]], cfg)
+        gp = np.asarray(t["diagnosis"]["goal_p"], float)[: len(ok), 0]
+        ok = ok[: len(gp)]
+        if ok.any():
+            first = int(np.flatnonzero(ok)[0])
+            ahead += int(gp[:first].max(initial=0.0) >= gp[ok].max())
+    print(f"reached trials whose P(same place) peaked on the way, not inside: {ahead} of {oracle}")
     rows = []
     wheres = ["to_goal"] + (["view_to_goal"] if "view_to_goal" in trials[0]["diagnosis"] else [])
     for where, which, p, steps, hops in itertools.product(

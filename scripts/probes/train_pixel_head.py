@@ -36,7 +36,7 @@ from vaimitate.data.datamodule import segment_spans, split_segments
 from vaimitate.data.frames import MemoryFrames, load_catalog
 from vaimitate.learn.fit import load_system
 from vaimitate.learn.reach import Frames, _auc, reach_pairs
-from vaimitate.models.reach import PixelEncoder, ReachHead, gap_bins
+from vaimitate.models.reach import PixelEncoder, ReachHead
 
 
 class Phi(nn.Module):
@@ -148,8 +148,8 @@ def main() -> None:
     fr = Frames(spans[train], len(frames))
     start = time.perf_counter()
     for step in range(args.steps):
-        pairs, gap, weight = reach_pairs(fr, args.batch, cfg, rng)
-        bins = gap_bins(torch.from_numpy(gap), cfg.near, cfg.reach, cfg.max_gap)
+        pairs, bins, weight = reach_pairs(fr, args.batch, cfg, rng)
+        bins = torch.from_numpy(bins)
         logits = model(torch.from_numpy(frames[pairs[:, 0]]), torch.from_numpy(frames[pairs[:, 1]]))
         w = torch.from_numpy(weight)
         loss = (F.cross_entropy(logits, bins, reduction="none") * w).sum() / w.sum()

@@ -30,6 +30,16 @@ class ReachConfig:
     far_weight: float = 0.2
     """... with this loss weight: a random walk in a small room comes back, so they are not
     sure negatives (other segments' frames are far with weight 1)"""
+    labels: str = "gaps"
+    """how a pair of one segment is labelled: gaps (by the actions between them: bin 0 is at
+    most ``near`` apart, pairs more than ``far_gap`` apart are far with ``far_weight``) or
+    odometry (by where the robot was, integrating its recorded actions, learn/odometry.py:
+    bin 0 is within ``near_m`` and ``near_deg`` however many actions apart, and pairs more
+    than ``max_gap`` apart that are not are far, weight 1; the other bins by gap)"""
+    near_m: float = 0.3
+    """labels=odometry: "the same place" is within this distance ..."""
+    near_deg: float = 30.0
+    """... and this heading difference"""
     controller_gap: int = 4
     """the local controller learns the first movement action toward frames 1..this ahead"""
     encoder: str = "pixels"
@@ -100,7 +110,9 @@ class FitConfig:
     """stop gradients through the targets phi(s_t+1) (ICM does not)"""
     stop_pairs: str = "pose"
     """how validation frame pairs are labelled near/far for the stop threshold: pose (within
-    stop_m and stop_deg) or steps (1 step apart / 10+ steps apart) (learn/threshold.py)"""
+    stop_m and stop_deg), pose-across (the same, pairs of two windows only, identical views
+    left out), odometry (pairs of one window, within stop_m and stop_deg by its integrated
+    actions: no pose read) or steps (1 step apart / 10+ steps apart) (learn/threshold.py)"""
     stop_m: float = 0.5
     """pose labels: pairs closer than this are near (keep it evaluate's success_m)"""
     stop_deg: float = 45.0

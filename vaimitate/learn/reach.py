@@ -8,7 +8,12 @@ from pairs of them:
   0..max_gap actions apart (i before j). Negatives are pairs of two different segments (weight
   1) and pairs of one segment at least ``far_gap`` actions apart (weight ``far_weight``: a random
   walk in a small room comes back, so they are not sure negatives). A pair of two segments that
-  happen to cross is label noise we accept, as SPTM does.
+  happen to cross is label noise we accept, as SPTM does. With ``reach.labels=odometry`` the
+  robot's own path (learn/odometry.py) says which pairs of one segment are the same place:
+  bin 0 is "within near_m and near_deg" at any gap, and pairs more than max_gap apart are far
+  (weight 1) unless they are that close. Why: the gap labels never show the heads a pair of
+  views 0.5-1 m apart side by side (the dev stops beside the goal), and call a return to the
+  same place "far" or "a few actions".
 - local controller: the first movement action from frame i toward frame i + g, g in
   1..controller_gap, of one segment (a no-op first is skipped to the next recorded move).
 
@@ -28,12 +33,15 @@ import torch.nn.functional as F
 
 from vaimitate.config import NOOP, ConfigError, ReachConfig
 from vaimitate.data.frames import Catalog
+from vaimitate.learn.odometry import relative
 from vaimitate.models.reach import PairHeads, gap_bins
 
 FAR = -1
 """gap label of a pair that is far (another segment, or far apart in one)"""
 ENCODERS = ("features", "pixels")
 """reach.encoder: what the heads read (learn/reach_stage.py)"""
+LABELS = ("gaps", "odometry")
+"""reach.labels: how pairs of one segment are labelled (``reach_pairs``)"""
 DIST_BINS_M = (0.0, 0.25, 0.5, 1.0, 2.0, float("inf"))
 """calibration: true distance bins of the held-out pairs"""
 
@@ -56,6 +64,13 @@ def check_reach_config(cfg: ReachConfig) -> None:
         raise ConfigError(f"unknown reach.encoder '{cfg.encoder}' (valid: {', '.join(ENCODERS)})")
     if cfg.encoder_steps < 0 or cfg.encoder_batch < 1:
         raise ConfigError("reach.encoder_steps must be >= 0 and reach.encoder_batch >= 1")
+    if cfg.labels not in LABELS:
+        raise ConfigError(f"unknown reach.labels '{cfg.labels}' (valid: {', '.join(LABELS)})")
+    if cfg.near_m <= 0 or not 0 < cfg.near_deg <= 180:
+        raise ConfigError(
+            f"reach.near_m must be > 0 and reach.near_deg in (0, 180], got {cfg.near_m}, "
+            f"{cfg.near_deg}"
+        )
 
 
 class Frames:
@@ -89,17 +104,34 @@ class Frames:
 
 
 def reach_pairs(
-    frames: Frames, n: int, cfg: ReachConfig, rng: np.random.Generator
+    frames: Frames,
+    n: int,
+    cfg: ReachConfig,
+    rng: np.random.Generator,
+    odo: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """n labelled pairs: (n, 2) frames, (n,) gap (FAR = far), (n,) loss weight.
-    Half are positives, a third other-segment negatives, the rest same-segment far pairs."""
+    """n labelled pairs: (n, 2) frames, (n,) int64 gap bin (``gap_bins``), (n,) loss weight.
+    Half are one segment's pairs 0..max_gap apart, a third other-segment negatives (bin 3), the
+    rest one segment's pairs further apart. odo: (F, 3) ``segment_odometry`` of every frame,
+    needed by ``reach.labels=odometry``."""
+    odometry = cfg.labels == "odometry"
+    if odometry and odo is None:
+        raise ValueError("reach.labels=odometry needs the frames' odometry")
     pos = frames.ahead(n // 2, 0, cfg.max_gap, rng)
-    far_same = frames.ahead(n - n // 2 - n // 3, cfg.far_gap, 4 * cfg.far_gap, rng)
+    lo = cfg.max_gap + 1 if odometry else cfg.far_gap
+    far_same = frames.ahead(n - n // 2 - n // 3, lo, 4 * cfg.far_gap, rng)
     across = frames.across(n - len(pos) - len(far_same), rng)
     pairs = np.concatenate([pos, far_same, across])
     gap = np.r_[pos[:, 1] - pos[:, 0], np.full(len(far_same) + len(across), FAR)]
-    weight = np.r_[np.ones(len(pos)), np.full(len(far_same), cfg.far_weight), np.ones(len(across))]
-    return pairs, gap, weight.astype(np.float32)
+    bins = gap_bins(torch.from_numpy(gap), cfg.near, cfg.reach, cfg.max_gap).numpy()
+    same_w = 1.0 if odometry else cfg.far_weight  # odometry: a return is seen, not guessed
+    weight = np.r_[np.ones(len(pos)), np.full(len(far_same), same_w), np.ones(len(across))]
+    if odometry:
+        one = len(pos) + len(far_same)  # the pairs of one segment
+        m, deg = relative(odo, pairs[:one])
+        near = (m <= cfg.near_m + 1e-6) & (deg <= cfg.near_deg + 1e-6)  # 2 turns are 30.0°
+        bins[:one] = np.where(near, 0, np.maximum(bins[:one], 1))
+    return pairs, bins, weight.astype(np.float32)
 
 
 def controller_pairs(
@@ -118,9 +150,15 @@ def controller_pairs(
 
 
 def train_heads(
-    u: torch.Tensor, cat: Catalog, spans: np.ndarray, cfg: ReachConfig, seed: int
+    u: torch.Tensor,
+    cat: Catalog,
+    spans: np.ndarray,
+    cfg: ReachConfig,
+    seed: int,
+    odo: np.ndarray | None = None,
 ) -> PairHeads:
-    """u: (F, D) unit features of every frame; spans: the training segments -> trained heads."""
+    """u: (F, D) unit features of every frame; spans: the training segments; odo: (F, 3) the
+    frames' odometry (``reach.labels=odometry``) -> trained heads."""
     rng = np.random.default_rng([seed, 0x2EAC])
     frames = Frames(spans, len(u))
     with torch.random.fork_rng(devices=[]):
@@ -129,11 +167,11 @@ def train_heads(
     opt = torch.optim.Adam(heads.parameters(), lr=cfg.lr)
     n = cfg.batch_size
     for _ in range(cfg.steps):
-        pairs, gap, weight = reach_pairs(frames, n, cfg, rng)
-        bins = gap_bins(torch.from_numpy(gap), cfg.near, cfg.reach, cfg.max_gap)
+        pairs, bins, weight = reach_pairs(frames, n, cfg, rng, odo)
         logits = heads.reach(u[pairs[:, 0]], u[pairs[:, 1]])  # (n, 4)
         w = torch.from_numpy(weight)
-        loss = (F.cross_entropy(logits, bins, reduction="none") * w).sum() / w.sum()
+        loss = F.cross_entropy(logits, torch.from_numpy(bins), reduction="none")
+        loss = (loss * w).sum() / w.sum()
         cpairs, label = controller_pairs(frames, cat.action, n, cfg, rng)
         clogits = heads.controller(u[cpairs[:, 0]], u[cpairs[:, 1]])
         loss = loss + F.cross_entropy(clogits, torch.from_numpy(label))
@@ -189,6 +227,14 @@ def calibration(
             }
         )
     sure = near >= 0.9
+    # the hard case: two views of one segment up to far_gap actions apart, often a few
+    # steps to the side of each other (the dev stops beside the goal)
+    one = frames.ahead(n // 2, 0, cfg.far_gap, rng)
+    p_one = heads.reach(u[one[:, 0]], u[one[:, 1]]).float().softmax(-1)[:, 0].numpy()
+    a, b = cat.pose[one[:, 0]].astype(np.float64), cat.pose[one[:, 1]].astype(np.float64)
+    m_one = np.hypot(a[:, 0] - b[:, 0], a[:, 1] - b[:, 1])
+    deg_one = np.abs(np.degrees((a[:, 2] - b[:, 2] + np.pi) % (2 * np.pi) - np.pi))
+    auc_one = _auc(p_one, (m_one <= 0.5) & (deg_one <= 45))
     cpairs, label = controller_pairs(frames, cat.action, n, cfg, rng)
     pred = heads.controller(u[cpairs[:, 0]], u[cpairs[:, 1]]).argmax(-1).numpy()
     gaps = cpairs[:, 1] - cpairs[:, 0]
@@ -200,6 +246,7 @@ def calibration(
         "pairs": len(pairs),
         "by_distance": by_distance,
         "auc_near_vs_region": round(_auc(near, region) or float("nan"), 4),
+        "auc_near_vs_region_one_segment": round(auc_one or float("nan"), 4),
         "precision_near_0.9": round(float(region[sure].mean()), 4) if sure.any() else None,
         "share_near_0.9": round(float(sure.mean()), 4),
         "controller_acc_by_gap": by_gap,

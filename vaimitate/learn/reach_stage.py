@@ -29,6 +29,7 @@ import torch.nn.functional as F
 from vaimitate.config import ReachConfig, from_dict, to_dict
 from vaimitate.data.datamodule import segment_spans, split_segments
 from vaimitate.data.frames import Catalog
+from vaimitate.learn.odometry import catalog_odometry
 from vaimitate.learn.reach import (
     Frames,
     calibration,
@@ -37,14 +38,19 @@ from vaimitate.learn.reach import (
     train_heads,
     unit_features,
 )
-from vaimitate.models.reach import PairHeads, PixelEncoder, ReachHead, gap_bins
+from vaimitate.models.reach import PairHeads, PixelEncoder, ReachHead
 
 
 def train_encoder(
-    frames: np.ndarray, spans: np.ndarray, cfg: ReachConfig, seed: int, dim: int
+    frames: np.ndarray,
+    spans: np.ndarray,
+    cfg: ReachConfig,
+    seed: int,
+    dim: int,
+    odo: np.ndarray | None = None,
 ) -> tuple[PixelEncoder, list[float]]:
-    """frames: (F, 42, 42) uint8; spans: the training segments -> (the trained encoder, its
-    loss at every step)."""
+    """frames: (F, 42, 42) uint8; spans: the training segments; odo: (F, 3) the frames'
+    odometry (``reach.labels=odometry``) -> (the trained encoder, its loss at every step)."""
     rng = np.random.default_rng([seed, 0x91C])
     pool = Frames(spans, len(frames))
     with torch.random.fork_rng(devices=[]):
@@ -53,13 +59,13 @@ def train_encoder(
     opt = torch.optim.Adam([*encoder.parameters(), *head.parameters()], lr=cfg.encoder_lr)
     losses = []
     for _ in range(cfg.encoder_steps):
-        pairs, gap, weight = reach_pairs(pool, cfg.encoder_batch, cfg, rng)
-        bins = gap_bins(torch.from_numpy(gap), cfg.near, cfg.reach, cfg.max_gap)
+        pairs, bins, weight = reach_pairs(pool, cfg.encoder_batch, cfg, rng, odo)
         both = torch.from_numpy(frames[pairs.reshape(-1)])[:, None]  # (2n, 1, 42, 42), one pass
         e = F.normalize(encoder(both), dim=-1).view(len(pairs), 2, -1)
         w = torch.from_numpy(weight)
         logits = head(e[:, 0], e[:, 1])
-        loss = (F.cross_entropy(logits, bins, reduction="none") * w).sum() / w.sum()
+        loss = F.cross_entropy(logits, torch.from_numpy(bins), reduction="none")
+        loss = (loss * w).sum() / w.sum()
         opt.zero_grad(set_to_none=True)
         loss.backward()
         opt.step()
@@ -101,15 +107,17 @@ def fit_reach(
     spans = segment_spans(cat)
     train, val = split_segments(len(spans), val_fraction, seed)
     encoder, losses = None, []
+    odo = catalog_odometry(cat) if cfg.labels == "odometry" else None
     if cfg.encoder == "pixels":
-        encoder, losses = train_encoder(frames, spans[train], cfg, seed, int(system.cfg.dim))
+        dim = int(system.cfg.dim)
+        encoder, losses = train_encoder(frames, spans[train], cfg, seed, dim, odo)
         u = torch.from_numpy(embed(encoder, frames))  # (F, D)
     else:
         u = torch.from_numpy(unit_features(system, frames))
-    heads = train_heads(u, cat, spans[train], cfg, seed)
+    heads = train_heads(u, cat, spans[train], cfg, seed, odo)
     heads.encoder = encoder
     report = calibration(heads, u, cat, spans[val], cfg, seed) if len(val) else {}
-    report["encoder"] = cfg.encoder
+    report["encoder"], report["labels"] = cfg.encoder, cfg.labels
     if losses:  # the encoder's loss, mean of its first and last tenth of steps
         tenth = max(1, len(losses) // 10)
         report["encoder_loss"] = [

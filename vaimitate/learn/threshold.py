@@ -7,6 +7,12 @@ on validation frame pairs labelled "near" (the agent should stop) or "far" (it s
 - ``pose`` (default): every pair of frames in a validation batch, across its windows; near when
   the two poses are within ``stop_m`` and ``stop_deg`` (the evaluation's success region), far
   otherwise. This asks the question the agent faces: "am I where the goal view was taken?";
+- ``pose-across``: as ``pose``, but only pairs of two different windows, identical views
+  left out (a window's own frames are the easiest near pairs, and no test goal is in the
+  agent's window);
+- ``odometry``: pairs of one window labelled by where the robot was, integrating the
+  window's actions (learn/odometry.py): near within ``stop_m`` and ``stop_deg``. No pose is
+  read, so the agent's stop is calibrated on what the agent knows;
 - ``steps``: within a window, near = 1 step apart, far = more than ``FAR_MIN_GAP`` steps apart.
   It needs no poses but is a poor label: a blocked move or a no-op repeats a view, so some "far"
   pairs are the same place, and frames 1 step apart are the easiest near pairs there are. For
@@ -100,11 +106,59 @@ def pose_pairs(
     return dist[is_near], far[::stride]
 
 
+def across_pairs(
+    phi: Tensor, pose: Tensor, near_m: float = 0.5, near_deg: float = 45.0
+) -> tuple[Tensor, Tensor]:
+    """``pose_pairs`` of two different windows only, identical views (unit distance 0: a no-op
+    or a repeated frame) left out. phi: (B, T+1, D), pose: (B, T+1, 3) -> (near, far).
+
+    Why: two frames of one window are the easiest near pairs there are, and a test goal is
+    never in the window the agent starts in."""
+    b, n = phi.shape[:2]
+    window = torch.arange(b, device=phi.device).repeat_interleave(n)  # (B(T+1),)
+    phi, pose = phi.flatten(0, 1), pose.flatten(0, 1).to(phi.device).float()
+    i, j = torch.triu_indices(len(phi), len(phi), 1, device=phi.device)
+    keep = window[i] != window[j]
+    i, j = i[keep], j[keep]
+    dist = _pair_distances(phi)[i, j]
+    apart_m = (pose[i, :2] - pose[j, :2]).norm(dim=-1)
+    turn = pose[i, 2] - pose[j, 2]
+    apart_deg = torch.rad2deg(torch.atan2(turn.sin(), turn.cos()).abs())
+    is_near = (apart_m < near_m) & (apart_deg < near_deg)
+    seen = dist > 1e-6
+    far = dist[~is_near & seen]
+    stride = max(1, -(-far.numel() // MAX_FAR_PAIRS))
+    return dist[is_near & seen], far[::stride]
+
+
+def odometry_pairs(
+    phi: Tensor, odo: Tensor, near_m: float = 0.5, near_deg: float = 45.0
+) -> tuple[Tensor, Tensor]:
+    """phi: (B, T+1, D), odo: (B, T+1, 3) each window's own odometry (``window_odometry``:
+    its actions integrated, no pose read) -> (near, far): the pairs of one window 1+ steps
+    apart, near when the robot was within ``near_m`` and ``near_deg`` at both frames.
+
+    Pose-free: what the agent knows of its own motion labels the pairs. A window is one
+    segment (a bump ends a segment), so every action moved by its nominal step."""
+    dist = _pair_distances(phi)  # (B, T+1, T+1)
+    odo = odo.to(phi.device).float()
+    apart_m = (odo[:, :, None, :2] - odo[:, None, :, :2]).norm(dim=-1)
+    turn = odo[:, :, None, 2] - odo[:, None, :, 2]
+    apart_deg = torch.rad2deg(torch.atan2(turn.sin(), turn.cos()).abs())
+    steps = torch.arange(phi.shape[1], device=phi.device)
+    later = (steps[None, :] - steps[:, None]) >= 1  # (T+1, T+1): each pair once, never i = i
+    is_near = (apart_m < near_m) & (apart_deg < near_deg)
+    return dist[is_near & later], dist[~is_near & later]
+
+
 PAIR_LABELS: dict[str, Callable[[Tensor, Tensor, float, float], tuple[Tensor, Tensor]]] = {
     "pose": pose_pairs,
+    "pose-across": across_pairs,
+    "odometry": odometry_pairs,
     "steps": step_pairs,
 }
-"""fit's ``stop_pairs``: how validation frame pairs are labelled near and far"""
+"""fit's ``stop_pairs``: how validation frame pairs are labelled near and far (``odometry``
+is handed each window's odometry in place of its poses)"""
 
 
 def gather_1d(

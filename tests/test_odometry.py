@@ -1,0 +1,130 @@
+"""Odometry from the recorded actions (learn/odometry.py) and the reach labels built on it."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from vaimitate.config import ConfigError, ReachConfig
+from vaimitate.data.frames import load_catalog
+from vaimitate.learn.odometry import (
+    catalog_odometry,
+    relative,
+    segment_odometry,
+    window_odometry,
+)
+from vaimitate.learn.reach import Frames, check_reach_config, reach_pairs
+from vaimitate.learn.threshold import across_pairs, odometry_pairs, pose_pairs
+
+F, R, L, N = 0, 1, 2, 3
+
+
+def test_odometry_integrates_a_known_path() -> None:
+    # segment 0: forward, left 90° (6 turns), forward twice; segment 1 starts again at zero
+    action = np.array([F] + [L] * 6 + [F, F, -1] + [N, R, -1])
+    segment = np.array([0] * 10 + [1] * 3)
+    odo = segment_odometry(action, segment, 0.1, 15.0)
+    assert np.allclose(odo[1], [0.1, 0, 0]) and np.allclose(odo[7], [0.1, 0, np.pi / 2])
+    assert np.allclose(odo[9], [0.1, 0.2, np.pi / 2])  # left of the start after the turn
+    assert np.allclose(odo[10:], [[0, 0, 0], [0, 0, 0], [0, 0, -np.pi / 12]])
+    m, deg = relative(odo, np.array([[0, 9], [1, 7], [10, 12]]))
+    assert np.allclose(m, [np.hypot(0.1, 0.2), 0, 0]) and np.allclose(deg, [90, 90, 15])
+
+
+def test_odometry_agrees_with_the_recorded_poses(tiny_dataset: Path) -> None:
+    """The positive control: in the kinematic room every action moves by its nominal step, so
+    integrated actions give the recorded relative poses (which no label ever reads)."""
+    cat = load_catalog(tiny_dataset)
+    odo = catalog_odometry(cat)
+    starts = np.flatnonzero(np.r_[True, cat.segment[1:] != cat.segment[:-1]])
+    ends = np.r_[starts[1:], len(cat.segment)] - 1
+    frames = Frames(np.stack([starts, ends - starts], 1), len(cat.segment))
+    pairs = frames.ahead(2000, 0, 40, np.random.default_rng(0))
+    assert len(pairs) > 500
+    m, deg = relative(odo, pairs)
+    pose = cat.pose.astype(np.float64)
+    true_m, true_deg = relative(np.c_[pose[:, :2], pose[:, 2]], pairs)
+    assert np.abs(m - true_m).max() < 1e-4 and np.abs(deg - true_deg).max() < 1e-3
+    assert m.max() > 0.3  # the pairs are not all at one place
+
+
+def _loop_segment() -> tuple[np.ndarray, np.ndarray]:
+    """Frames 0-24: 24 left turns (a full circle, back at frame 0's pose); frames 24-42: left
+    90°, 6 forward, right 90° (frame 42 is 0.6 m to the left of frame 24, same heading)."""
+    action = np.array([L] * 24 + [L] * 6 + [F] * 6 + [R] * 6 + [-1])
+    return action, np.zeros(len(action), np.int64)
+
+
+def test_odometry_labels_see_a_return_and_a_step_to_the_side() -> None:
+    action, segment = _loop_segment()
+    odo = segment_odometry(action, segment, 0.1, 15.0)
+    frames = Frames(np.array([[0, len(action) - 1]]), len(action))
+    cfg = ReachConfig(labels="odometry", near=2, reach=5, max_gap=10, far_gap=12)
+    pairs, bins, weight = reach_pairs(frames, 60000, cfg, np.random.default_rng(0), odo)
+    by_pair = {
+        (int(i), int(j)): (int(b), float(w))
+        for (i, j), b, w in zip(pairs, bins, weight, strict=True)
+    }
+    assert by_pair.get((0, 24)) == (0, 1.0)  # a full circle later: the same place, surely
+    assert by_pair.get((24, 42)) == (3, 1.0)  # 0.6 m to the side, 18 actions: far
+    assert by_pair.get((0, 2)) == (0, 1.0) and by_pair.get((0, 3), (1,))[0] == 1  # 45° > 30°
+    # the gap labels call the return far (at a lower weight) and never see the side step
+    gaps = ReachConfig(near=2, reach=5, max_gap=10, far_gap=12, far_weight=0.2)
+    pairs, bins, weight = reach_pairs(frames, 60000, gaps, np.random.default_rng(0))
+    by_pair = {
+        (int(i), int(j)): (int(b), float(w))
+        for (i, j), b, w in zip(pairs, bins, weight, strict=True)
+    }
+    assert by_pair.get((0, 24)) == (3, pytest.approx(0.2))
+
+
+def test_odometry_labels_need_odometry_and_sound_settings() -> None:
+    frames = Frames(np.array([[0, 9]]), 10)
+    with pytest.raises(ValueError, match="odometry"):
+        reach_pairs(frames, 10, ReachConfig(labels="odometry"), np.random.default_rng(0))
+    for bad, match in (
+        ({"labels": "poses"}, "unknown reach.labels 'poses'"),
+        ({"near_m": 0.0}, "reach.near_m"),
+        ({"near_deg": 200.0}, "reach.near_deg"),
+    ):
+        with pytest.raises(ConfigError, match=match):
+            check_reach_config(ReachConfig(**bad))
+
+
+def test_window_odometry_is_segment_odometry_per_window() -> None:
+    action = torch.tensor([[F, L, L, F, N], [R] * 5])
+    odo = window_odometry(action, 0.1, 15.0)
+    assert odo.shape == (2, 6, 3)
+    for w in range(2):
+        seg = segment_odometry(np.r_[action[w].numpy(), -1], np.zeros(6, np.int64), 0.1, 15.0)
+        assert np.allclose(odo[w].numpy(), seg, atol=1e-6)
+
+
+def test_odometry_stop_pairs_label_one_window_by_its_actions() -> None:
+    # one window: forward 6 times (0.6 m), then turn back: frames 1-4 are under 0.5 m from frame 0
+    action = torch.tensor([[F] * 6 + [L] * 4])
+    odo = window_odometry(action, 0.1, 15.0)  # (1, 11, 3)
+    phi = torch.randn(1, 11, 8)
+    near, far = odometry_pairs(phi, odo, near_m=0.5, near_deg=45.0)
+    assert near.numel() + far.numel() == 11 * 10 // 2  # every pair once, none with itself
+    m, deg = relative(odo[0].double().numpy(), np.array([[0, 4], [0, 5], [6, 8], [6, 9]]))
+    assert m[0] < 0.5 <= m[1] and deg[2] == pytest.approx(30) and deg[3] == pytest.approx(45)
+    d = torch.cdist(
+        torch.nn.functional.normalize(phi[0], dim=-1)[None],
+        torch.nn.functional.normalize(phi[0], dim=-1)[None],
+    )[0]
+    assert torch.isclose(near, d[0, 4]).any() and torch.isclose(far, d[0, 5]).any()
+    assert torch.isclose(near, d[6, 8]).any() and torch.isclose(far, d[6, 9]).any()
+
+
+def test_across_stop_pairs_skip_one_windows_pairs_and_identical_views() -> None:
+    pose = torch.zeros(2, 3, 3)  # every frame at one pose: all near by pose
+    phi = torch.randn(2, 3, 4)
+    phi[1, 0] = phi[0, 0]  # an identical view in the other window: left out
+    near, far = across_pairs(phi, pose)
+    assert far.numel() == 0 and near.numel() == 3 * 3 - 1
+    near_all, _ = pose_pairs(phi, pose)
+    assert near_all.numel() == 6 * 5 // 2
