@@ -4,7 +4,7 @@
         --data data/exploration --views 300
 
 Graph build (closures only, no cache): ours is the verified closures (chunked top-k candidates,
-the head on each, the aligned-window check); the bare one is the memory agent's mutual nearest
+the head on each, the aligned-window check); the bare one is the unverified mutual nearest
 neighbours over the same features (the same F x F similarities, no head, no check).
 Per view: ours is ``NavAgent.act`` (encode, re-localise, stop test, plan, waypoint, controller)
 on recorded views of the dataset; the bare one is what every learned agent pays per view,

@@ -1,6 +1,6 @@
 """Damaged copies of the tiny dataset, fed to every command that reads shards (issue 10).
 
-Each damage is made to a private copy. `fit`, `data render` and `evaluate --agent memory` must
+Each damage is made to a private copy. `fit`, `data render` and `evaluate --agent nav` must
 refuse it with one line naming the file and the problem and exit 2; `data info` prints what it
 can, names the problem and exits 2; `data validate` names it too (exit 1, as it always did).
 None of them may change a byte in the dataset folder. The checks run before any training, so
@@ -28,6 +28,7 @@ from vaimitate.data.collect import collect
 from vaimitate.data.frames import MemoryFrames, cache_path, load_catalog
 from vaimitate.data.manifest import write_manifest
 from vaimitate.data.validate import DatasetError
+from vaimitate.learn.fit import load_system
 from vaimitate.sim.camera import to_model_view
 
 runner = CliRunner()
@@ -282,16 +283,18 @@ def healthy_run(tiny_dataset: Path, tmp_path_factory: pytest.TempPathFactory) ->
 @pytest.mark.slow
 def test_healthy_copy_fits_and_rebuilds_damaged_caches(healthy_run: Path) -> None:
     assert healthy_run.is_file()
+    # with its reach stage: `evaluate --agent nav` below is refused for the data, nothing else
+    assert load_system(healthy_run).reach_heads is not None
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("kind", ["truncated shard", "nan poses", "manifest missing"])
-def test_evaluate_memory_refuses_damage(
+def test_evaluate_nav_refuses_damage(
     kind: str, healthy_run: Path, dataset_copy: Path, tmp_path: Path
 ) -> None:
     message = damaged(dataset_copy, kind)
     before = snapshot(dataset_copy)
-    args = ["evaluate", "--agent", "memory", "--checkpoint", str(healthy_run)]
-    args += ["--set", f"memory.data={dataset_copy}", "--out", str(tmp_path / "eval")]
+    args = ["evaluate", "--agent", "nav", "--checkpoint", str(healthy_run)]
+    args += ["--set", f"nav.data={dataset_copy}", "--out", str(tmp_path / "eval")]
     assert len(refused(args, message)) == 1
     assert snapshot(dataset_copy) == before and not (tmp_path / "eval").exists()

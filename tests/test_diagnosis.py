@@ -147,22 +147,23 @@ def test_failure_table_counts_each_cause() -> None:
 @pytest.mark.slow  # ~10 s on a busy CPU: a world, 8 trials, the figures
 def test_cli_evaluate_writes_diagnoses(tiny_checkpoints: dict[str, Path], tmp_path: Path) -> None:
     out = tmp_path / "eval"
-    args = ["evaluate", "--agent", "memory", "--agent", "random", "--trials", "1"]
+    args = ["evaluate", "--agent", "nav", "--agent", "random", "--trials", "1"]
     args += ["--checkpoint", str(tiny_checkpoints["zsi"]), "--videos", "0"]
     res = runner.invoke(app, [*args, "--set", "max_steps=4", "--out", str(out)])
     assert res.exit_code == 0, res.output
     trials = json.loads((out / "trials.json").read_text())
-    graph = [t for t in trials if t["method"] == "ZSI+memory"]
+    name = "ZSI+nav(pixels)"  # the stack on the reach stage's pixel encoder (the default)
+    graph = [t for t in trials if t["method"] == name]
     assert len(graph) == 4 and all(t["diagnosis"]["cause"] in CAUSES for t in trials)
     for t in graph:
         d = t["diagnosis"]
         assert len(d["node_error"]) == len(d["nodes"]) >= t["steps"]
-        assert len(d["goal_nodes"]) == 3 and isinstance(d["goal_localised"], bool)
+        assert len(d["goal_nodes"]) == CFG.nav.goal_nodes and isinstance(d["goal_localised"], bool)
     assert "node_error" not in trials[0]["diagnosis"]  # Random: the trajectory only
     rows = json.loads((out / "summary.json").read_text())["rows"]
-    memory = next(r for r in rows if r["method"] == "ZSI+memory")
-    assert memory["closures"] >= 0 and sum(memory["causes"].values()) == 4
+    nav = next(r for r in rows if r["method"] == name)
+    assert nav["closures"] >= 0 and sum(nav["causes"].values()) == 4
     assert next(r for r in rows if r["method"] == "Random")["closure_precision"] is None
     md = (out / "table.md").read_text()
     assert "| Method | Success | Goal mis-localised | Lost on the way |" in md
-    assert md.count("| ZSI+memory |") == 2
+    assert md.count(f"| {name} |") == 2

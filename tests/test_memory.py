@@ -1,24 +1,20 @@
-"""The topological memory and the `memory` agent: graph search, loop closures, a real replay."""
+"""The topological memory (navigate/memory.py), the `nav` agent's graph core: graph search, loop
+closures, the closures' cache, and the dataset the graph is built from."""
 
 from __future__ import annotations
 
-import json
 import math
+import shutil
 from pathlib import Path
 
 import numpy as np
-import pytest
 from typer.testing import CliRunner
 
 from vaimitate.cli import app
-from vaimitate.config import EvalConfig, MemoryConfig
-from vaimitate.data.frames import load_catalog
+from vaimitate.config import NavConfig
 from vaimitate.learn.fit import load_system
-from vaimitate.navigate.episodes import Episode
 from vaimitate.navigate.memory import SAME_PLACE, TopoMemory, mutual_neighbours
-from vaimitate.navigate.memory_agent import MemoryAgent, build_memory
-from vaimitate.navigate.trials import run_trial
-from vaimitate.sim.world import World
+from vaimitate.navigate.nav_build import make_nav_agent
 
 runner = CliRunner()
 
@@ -59,112 +55,36 @@ def test_mutual_neighbours_skip_own_segment_and_need_both_ways() -> None:
     assert len(mutual_neighbours(feats, segment, k=1, max_dist=1e-4, min_gap=10)) == 0
 
 
-def test_memory_agent_replays_a_recorded_path_to_its_goal(
-    world: World, tiny_dataset: Path, tiny_checkpoints: dict[str, Path]
+def test_the_nav_agent_reads_the_fit_data_or_says_which_to_pass(
+    tiny_checkpoints: dict[str, Path], tmp_path: Path
 ) -> None:
-    # Start exactly on a recorded frame, goal 6 recorded actions later in the same segment:
-    # the start view is in memory, and replaying the recorded actions reproduces the path.
-    cat = load_catalog(tiny_dataset)
-    moves = (cat.action >= 0) & (cat.action != 3)
-    i = next(
-        i
-        for i in range(len(moves) - 6)
-        if moves[i : i + 6].all() and (cat.segment[i : i + 7] == cat.segment[i]).all()
-    )
-    start, goal = (tuple(float(v) for v in cat.pose[j]) for j in (i, i + 6))
-    # localise on the nearest frame only: among a one-epoch model's 3 nearest, a look-alike of
-    # the goal would win as the cheapest
-    cfg = EvalConfig(
-        max_steps=20,
-        jitter_m=0.0,
-        jitter_deg=0.0,
-        success_m=0.05,
-        success_deg=5,
-        memory=MemoryConfig(goal_frames=1, localise=1, closure_dist=1e-3),
-    )
-    system = load_system(tiny_checkpoints["ours"])
-    system.stop_threshold.fill_(1e-6)  # the memory alone decides when it is there
-    agent = MemoryAgent(system, build_memory(system, tiny_dataset, cfg.memory), cfg.memory)
-    assert agent.name == "Ours-C-N+memory"
-    t = run_trial(world, agent, Episode("R", start, goal), 0, 0, cfg)
-    # at most the 6 recorded actions (fewer where the memory knows a shorter way, e.g. a turn
-    # and its reverse), and it ends within 5 cm and 5° of the goal pose
-    assert t.success and 1 <= t.steps <= 6, t
+    def run(ckpt: Path, *sets: str) -> tuple[int, str]:
+        args = ["evaluate", "--agent", "nav", "--checkpoint", str(ckpt), "--out", str(tmp_path)]
+        res = runner.invoke(app, [*args, *(a for s in sets for a in ("--set", s))])
+        return res.exit_code, res.output
 
-
-def test_cli_memory_agent(tiny_checkpoints: dict[str, Path], tmp_path: Path) -> None:
-    out = tmp_path / "eval"
-    res = runner.invoke(
-        app,
-        [
-            "evaluate",
-            "--agent",
-            "memory",
-            "--checkpoint",
-            str(tiny_checkpoints["zsi"]),
-            "--trials",
-            "1",
-            "--videos",
-            "0",
-            "--set",
-            "max_steps=4",
-            "--out",
-            str(out),
-        ],
-    )
-    assert res.exit_code == 0, res.output
-    rows = json.loads((out / "summary.json").read_text())["rows"]
-    assert [r["method"] for r in rows] == ["ZSI+memory"]
-    res = runner.invoke(
-        app,
-        [
-            "evaluate",
-            "--agent",
-            "memory",
-            "--checkpoint",
-            str(tiny_checkpoints["zsi"]),
-            "--set",
-            f"memory.data={tmp_path / 'nowhere'}",
-            "--out",
-            str(out),
-        ],
-    )
-    assert res.exit_code == 2 and "does not exist" in res.output
-    res = runner.invoke(app, ["evaluate", "--agent", "memory", "--runs", str(tmp_path / "no")])
-    assert res.exit_code == 2 and "no checkpoint found" in res.output
-
-
-@pytest.mark.parametrize("bad", ["memory.replay=0", "memory.goal_frames=0"])
-def test_bad_memory_config_is_one_line(
-    tiny_checkpoints: dict[str, Path], tmp_path: Path, bad: str
-) -> None:
-    res = runner.invoke(
-        app,
-        [
-            "evaluate",
-            "--agent",
-            "memory",
-            "--checkpoint",
-            str(tiny_checkpoints["zsi"]),
-            "--set",
-            bad,
-            "--out",
-            str(tmp_path / "o"),
-        ],
-    )
-    assert res.exit_code == 2 and "must be at least 1" in res.output
+    code, text = run(tiny_checkpoints["ours"], f"nav.data={tmp_path / 'nowhere'}")
+    assert code == 2 and "does not exist" in text and len(text.strip().splitlines()) == 1
+    # a checkpoint outside its run folder: no config.yaml names its dataset
+    bare = tmp_path / "bare" / "checkpoints" / "last.ckpt"
+    bare.parent.mkdir(parents=True)
+    shutil.copy2(tiny_checkpoints["ours"], bare)
+    code, text = run(bare)
+    assert code == 2 and "pass --set nav.data=DIR" in text, text
 
 
 def test_a_damaged_closures_cache_is_rebuilt(
     dataset_copy: Path, tiny_checkpoints: dict[str, Path]
 ) -> None:
-    system = load_system(tiny_checkpoints["ours"])
-    cfg = MemoryConfig(closure_dist=2.0)  # loose enough that the tiny graph has closures
-    for old in (dataset_copy / ".cache").glob("closures-*.npy"):  # other tests' graphs
+    ckpt = tiny_checkpoints["ours"]
+    system = load_system(ckpt)
+    # unverified and loose enough that the tiny graph has closures
+    cfg = NavConfig(data=str(dataset_copy), closures="mutual", closure_dist=2.0)
+    for old in (dataset_copy / ".cache").glob("nav-closures-*.npy"):  # other tests' graphs
         old.unlink()
-    first = build_memory(system, dataset_copy, cfg)
-    (cache,) = (dataset_copy / ".cache").glob("closures-*.npy")
+    first = make_nav_agent(system, ckpt, cfg).memory
+    (cache,) = (dataset_copy / ".cache").glob("nav-closures-*.npy")
     cache.write_bytes(cache.read_bytes()[:20])  # truncated mid-header
-    again = build_memory(system, dataset_copy, cfg)
+    again = make_nav_agent(system, ckpt, cfg).memory
     assert np.array_equal(again.pairs, first.pairs) and len(first.pairs) > 0
     assert np.array_equal(np.load(cache), first.pairs)  # and written back whole

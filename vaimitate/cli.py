@@ -297,9 +297,9 @@ def evaluate(
     agent: Annotated[
         list[str] | None,
         typer.Option(
-            help="random | inverse | zsi | ours | memory | nav (repeatable; default: the "
-            "checkpoints' models; memory, nav: planning on each checkpoint's exploration "
-            "data, memory on φ, nav on its reach stage's encoder; nav needs the reach heads)."
+            help="random | inverse | zsi | ours | nav (repeatable; default: the checkpoints' "
+            "models; nav: planning on each checkpoint's exploration data with its reach "
+            "stage, so it needs the reach heads)."
         ),
     ] = None,
     episodes: Annotated[

@@ -8,7 +8,7 @@ aligned-window median P(reachable), then, per threshold: how many closures pass,
 precision against the recorded poses (0.5 m, 45°; for diagnosis only), and the share of nodes
 in the graph's largest strongly connected component (a planner can only reach a goal inside
 it). The positive control is the same sweep with the pose truth as the score (precision 1.0:
-what a perfect head would give), and ``mutual`` the memory agent's closures.
+what a perfect head would give), and ``mutual`` the unverified candidates (``nav.closures=mutual``).
 """
 
 from __future__ import annotations
@@ -90,7 +90,7 @@ def main() -> None:
     mm, md = pose_error(cat.pose[mutual[:, 0]], cat.pose[mutual[:, 1]])
     prec = ((mm <= 0.5) & (md <= 45)).mean()
     scc = largest_component(u, cat.action, mutual)
-    print(f"mutual       {len(mutual):9d} {prec:10.4f} {scc:12.3f}   (the memory agent's)")
+    print(f"mutual       {len(mutual):9d} {prec:10.4f} {scc:12.3f}   (unverified)")
     mnear = both_ways(scorer.near, u[mutual[:, 0]], u[mutual[:, 1]])
     mchecked = verify(scorer, u, cat.segment, mutual, args.window)
     mright = (mm <= 0.5) & (md <= 45)

@@ -4,8 +4,8 @@
 
 For every 7th validation frame, the k nearest training frames by unit feature distance: the
 share within 0.5 m and 45° of the query's pose, and the median metres apart. A ranking can be
-good while absolute distances are not (scripts/probes/stop.py): the `memory` agent uses the
-ranking, the stop threshold the absolute distance.
+good while absolute distances are not (scripts/probes/stop.py): the `nav` agent's graph uses
+the ranking (its closure candidates and localisation), the stop threshold the absolute distance.
 """
 
 from __future__ import annotations

@@ -16,7 +16,7 @@ from typing import Any, TypeVar
 
 import yaml
 
-from vaimitate.config.evaluation import EvalConfig, MemoryConfig, NavConfig
+from vaimitate.config.evaluation import EvalConfig, NavConfig
 from vaimitate.config.training import FitConfig, ReachConfig
 
 ACTION_NAMES: tuple[str, ...] = ("forward", "turn_right", "turn_left", "noop")
@@ -99,7 +99,6 @@ __all__ = [
     "EnvConfig",
     "EvalConfig",
     "FitConfig",
-    "MemoryConfig",
     "NavConfig",
     "ReachConfig",
 ]

@@ -1,31 +1,8 @@
-"""`evaluate`'s configs: the trials and the graph agents (re-exported by ``vaimitate.config``)."""
+"""`evaluate`'s configs: the trials and the `nav` agent (re-exported by ``vaimitate.config``)."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-
-
-@dataclass(frozen=True)
-class MemoryConfig:
-    """The `memory` agent (navigate/memory_agent.py; not in the paper)."""
-
-    data: str = ""
-    """exploration dataset it remembers ("" = the one the checkpoint was fit on)"""
-    neighbours: int = 5
-    """loop closures join frames that are mutual k nearest neighbours ..."""
-    closure_dist: float = 0.5
-    """... with a unit feature distance under this"""
-    closure_cost: float = 20.0
-    """path cost of a loop closure (an action costs 1): at 2, 9 of 10 dev trials followed a
-    wrong closure (about 7 % of them are wrong)"""
-    goal_frames: int = 3
-    """the goal is its k nearest memory frames"""
-    localise: int = 3
-    """a view is localised on the cheapest-to-goal of its k nearest frames"""
-    replay: int = 5
-    """recorded actions of a plan replayed before localising again"""
-    track: int = 200
-    """keep the node a plan arrived at while it is among the view's k nearest frames"""
 
 
 @dataclass(frozen=True)
@@ -39,7 +16,7 @@ class NavConfig:
     feature distance against the stop threshold: the ablation without the head)"""
     closures: str = "verified"
     """loop closures: verified (scored, checked over aligned neighbours) or mutual (mutual
-    nearest neighbours in feature space, the memory agent's: the ablation)"""
+    nearest neighbours in feature space alone: the ablation)"""
     execute: str = "macro"
     """macro (the plan's recorded actions in chunks up to `replay` forward moves, turns that
     cancel removed, re-localising between chunks only; navigate/macro_agent.py), replay (the
@@ -158,7 +135,5 @@ class EvalConfig:
     calibrated one (for threshold sweeps: ``--set stop_threshold=0.7``)"""
     seed: int = 0
     """base seed; trial k of episode e uses (seed, e, k)"""
-    memory: MemoryConfig = field(default_factory=MemoryConfig)
-    """the `memory` agent"""
     nav: NavConfig = field(default_factory=NavConfig)
     """the `nav` agent"""

@@ -1,6 +1,6 @@
 """The checks of one shard that every reader runs, and the cache that makes its checksum cheap.
 
-``read_checked`` is what `fit`, `evaluate --agent memory`, `data render`, `data info` and
+``read_checked`` is what `fit`, `evaluate --agent nav`, `data render`, `data info` and
 `data validate` all run on each shard (through ``validate.check_dataset``): datasets present,
 shapes and dtypes, frame counts, action range, finite poses, segment ids. It reads only the
 small arrays, never a frame, so it costs milliseconds a shard. One function, so a shard that

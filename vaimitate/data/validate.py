@@ -3,7 +3,7 @@
 ``check_dataset`` walks a folder once: the manifest (present, JSON, a shard list), every
 shard against it (readable, complete, known schema, same dataset identity and environment,
 listed, the cheap array checks of ``checks.read_checked``, checksum) and every listed shard
-present. Readers (`fit`, `evaluate --agent memory`, `data render`) stop at the first problem
+present. Readers (`fit`, `evaluate --agent nav`, `data render`) stop at the first problem
 and print it as one line (``require_sound``); `data info` and `data validate` list them all.
 `data validate` adds what needs every frame: blank frames, and checksums recomputed rather
 than taken from the cache.

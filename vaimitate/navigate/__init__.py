@@ -1,1 +1,1 @@
-"""Goal finding: episodes, agents, trials and Table IV, plots, and the topological memory agent."""
+"""Goal finding: episodes, agents, trials and Table IV, plots, and the `nav` agent's graph stack."""

@@ -1,7 +1,7 @@
 """Why a trial failed, from the simulator's truth: for the report only; no agent reads a pose.
 
-Agents expose what they did and the evaluator explains it. A graph agent (today the `memory`
-agent; the `nav` agent later) keeps ``trace``, one entry per ``act`` call, in memory indices:
+Agents expose what they did and the evaluator explains it. A graph agent (the `nav` agent)
+keeps ``trace``, one entry per ``act`` call, in memory indices:
 ``{"node": believed node or None, "plan": path nodes planned at this view or [], "goal_nodes":
 [...]}``, and its ``memory`` keeps ``pairs`` (the loop closures) and ``source`` (the dataset
 folder). ``graph_truths`` loads that dataset's recorded poses (``catalog.pose``) once per folder.

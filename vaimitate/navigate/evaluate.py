@@ -28,12 +28,6 @@ from vaimitate.navigate.episodes import (
     file_checks,
     load_episodes,
 )
-from vaimitate.navigate.memory_agent import (
-    MemoryAgent,
-    build_memory,
-    check_memory_config,
-    memory_folder,
-)
 from vaimitate.navigate.nav_build import check_nav_config, make_nav_agent
 from vaimitate.navigate.plots import (
     action_similarity,
@@ -53,7 +47,7 @@ from vaimitate.sim.camera import to_model_view
 from vaimitate.sim.planner import shortest_path
 from vaimitate.sim.world import World, describe_env, world_from_description
 
-AGENT_NAMES = ("random", "inverse", "zsi", "ours", "memory", "nav")
+AGENT_NAMES = ("random", "inverse", "zsi", "ours", "nav")
 
 
 def latest_checkpoint(runs: Path = Path("runs")) -> Path:
@@ -88,11 +82,10 @@ def build_agents(
     systems = [load_system(p) for p in checkpoints]
     if cfg.stop_threshold is not None:
         override_threshold(systems, cfg.stop_threshold)
-    for graph_agent in ("memory", "nav"):
-        if graph_agent in agents and not systems:
-            raise FitError(f"agent '{graph_agent}' needs a checkpoint (its features and fit data)")
+    if "nav" in agents and not systems:
+        raise FitError("agent 'nav' needs a checkpoint (its features and fit data)")
     for a in agents:
-        if a not in ("random", "memory", "nav") and not any(s.cfg.model == a for s in systems):
+        if a not in ("random", "nav") and not any(s.cfg.model == a for s in systems):
             raise FitError(
                 f"agent '{a}' needs a checkpoint of a `--model {a}` fit "
                 f"(got {', '.join(s.cfg.model for s in systems) or 'none'})"
@@ -106,11 +99,6 @@ def build_agents(
             continue
         greedy = cfg.policy == "greedy"
         out.append(LearnedAgent(s, method_name(s), greedy, cfg.lstm_reset, cfg.after_bump))
-    if "memory" in agents:
-        check_memory_config(cfg.memory)
-        for s, path in zip(systems, checkpoints, strict=True):
-            folder = memory_folder(path, cfg.memory)
-            out.append(MemoryAgent(s, build_memory(s, folder, cfg.memory), cfg.memory))
     if "nav" in agents:
         check_nav_config(cfg.nav)
         for s, path in zip(systems, checkpoints, strict=True):

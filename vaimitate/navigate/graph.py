@@ -1,11 +1,11 @@
 """The `nav` agent's graph: exploration frames joined by recorded actions and loop closures.
 
-Nodes and action edges are the memory agent's (``TopoMemory``, memory.py). Loop closures are
-found as SPTM finds them, with its sequence check:
+Nodes and action edges are ``TopoMemory``'s (memory.py). Loop closures are found as SPTM finds
+them, with its sequence check:
 
 1. candidates: pairs of frames that are mutual ``candidates`` nearest neighbours in unit
-   feature space under ``closure_dist`` (the memory agent's closures; frames of one segment
-   fewer than ``min_gap`` apart left out). scripts/probes/closures.py measured the
+   feature space under ``closure_dist`` (``mutual_neighbours``; frames of one segment fewer
+   than ``min_gap`` apart left out). scripts/probes/closures.py measured the
    alternative, every second frame's 8 nearest: 73 % of them right against 93 % here, and the
    head's score did not make up the difference;
 2. score: P(same place) of the pair, both orders averaged (the head reads i before j);
@@ -14,8 +14,8 @@ found as SPTM finds them, with its sequence check:
    actions apart, so reachable; a look-alike's neighbours are not;
 4. keep the best ``max_closures`` whose score and verified median are both >= ``closure_p``.
 
-``closures=mutual`` keeps step 1 alone (the memory agent's closures: the ablation). The
-closures are cached beside the shards, keyed by features, heads and settings.
+``closures=mutual`` keeps step 1 alone (the ablation). The closures are cached beside the
+shards, keyed by features, heads and settings.
 """
 
 from __future__ import annotations

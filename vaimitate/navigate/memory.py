@@ -1,18 +1,20 @@
-"""A topological memory of the exploration data, for the `memory` agent (not in the paper).
+"""A topological memory of the exploration data: the graph core of the `nav` agent.
 
-The paper's agent carries nothing but its policy. This one also keeps the exploration frames
-it was trained on, as a graph in the style of SPTM (Savinov et al., 2018), and plans on it.
-Everything it uses is learned or recorded; no pose is ever read:
+The paper's agent carries nothing but its policy. The `nav` agent (nav_agent.py, graph.py) also
+keeps the exploration frames it was trained on, as a graph in the style of SPTM (Savinov et
+al., 2018), and plans on it. Everything in it is learned or recorded; no pose is ever read:
 
-- nodes: the F frames of a dataset, each as its unit feature φ(s)/‖φ(s)‖ from a checkpoint;
+- nodes: the F frames of a dataset, each as its unit feature (φ(s)/‖φ(s)‖ or the reach
+  stage's embedding);
 - action edges: frame i -> i+1 with the recorded action a_i (turns are also reversible, so
   i+1 -> i with the opposite turn); a no-op is a "same place" edge;
-- loop closures: "same place" edges between frames of different moments that are mutual
-  k-nearest neighbours in feature space and closer than ``closure_dist`` (``MemoryConfig``).
+- loop closures: "same place" edges between frames of different moments; the candidates are
+  mutual k-nearest neighbours in feature space closer than a unit distance
+  (``mutual_neighbours``), which graph.py then verifies (or keeps as they are:
+  ``nav.closures=mutual``).
 
-``cost_to`` gives every node's path cost to the goal's nearest frames (Dijkstra backwards from
-them); the agent localises a view among its nearest frames and replays the first recorded
-actions of a cheapest path from there (``plan``).
+``cost_to`` gives every node's path cost to the goal's nodes (Dijkstra backwards from them);
+``walk`` and ``plan`` follow a cheapest path from a node with its recorded actions.
 """
 
 from __future__ import annotations
@@ -144,10 +146,6 @@ class TopoMemory:
         cost = sparse.csr_matrix((weight, dst, indptr), shape=(n, n))
         pairs = np.asarray(pairs, np.int64).reshape(-1, 2)
         return cls(feats, cost, label.astype(np.int64), cost.T.tocsr(), len(pairs), pairs, source)
-
-    def nearest(self, unit: np.ndarray, k: int) -> np.ndarray:
-        """unit: (D,) -> (k,) indices of the nearest frames, nearest first."""
-        return top_k(self.feats @ unit, k)
 
     def cost_to(self, goals: np.ndarray) -> np.ndarray:
         """goals: (g,) node indices -> (F,) cheapest path cost from each node to any goal

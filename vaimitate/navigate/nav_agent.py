@@ -21,8 +21,8 @@ Per view:
 
 After a blocked move (the bumper, as the explorer had) the plan's first forward edge is marked
 failed (``_fail``: cost ``FAILED`` for this trial, the costs recomputed), and a forward action is
-swapped for the controller's better turn. No pose is ever read; ``trace`` (memory indices only,
-the memory agent's format) lets the evaluator explain a trial (diagnosis.py).
+swapped for the controller's better turn. No pose is ever read; ``trace`` (node indices only,
+in the format diagnosis.py reads) lets the evaluator explain a trial.
 """
 
 from __future__ import annotations

@@ -14,6 +14,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
+import yaml
 
 from vaimitate.config import ConfigError, NavConfig
 from vaimitate.data.frames import Catalog, MemoryFrames, load_catalog
@@ -25,7 +26,6 @@ from vaimitate.learn.system import VARSystem
 from vaimitate.navigate.filter_agent import FilterNavAgent
 from vaimitate.navigate.graph import build_graph
 from vaimitate.navigate.macro_agent import MacroNavAgent
-from vaimitate.navigate.memory_agent import memory_folder
 from vaimitate.navigate.nav_agent import STOP_SCORES, NavAgent
 from vaimitate.navigate.scores import SCORES
 
@@ -87,6 +87,21 @@ def check_nav_config(cfg: NavConfig) -> None:
         )
 
 
+def data_folder(checkpoint: Path, cfg: NavConfig) -> Path:
+    """``cfg.data``, or the dataset the checkpoint was fit on (its run's config.yaml)."""
+    if cfg.data:
+        return Path(cfg.data)
+    run_config = checkpoint.resolve().parent.parent / "config.yaml"
+    if run_config.is_file():
+        data = (yaml.safe_load(run_config.read_text()) or {}).get("data")
+        if data:
+            return Path(data)
+    raise DatasetError(
+        f"the nav agent needs exploration data: {checkpoint} has no run "
+        "config.yaml naming its dataset; pass --set nav.data=DIR"
+    )
+
+
 def _cached(cache: Path, rows: int, compute: Callable[[], np.ndarray]) -> np.ndarray:
     """A (rows, D) float32 array from ``cache``, or computed and saved there atomically."""
     try:
@@ -133,7 +148,7 @@ def make_nav_agent(system: VARSystem, checkpoint: Path, cfg: NavConfig) -> NavAg
             f"checkpoint {checkpoint} has no reach heads (fit before the reach stage): run "
             f"`vaimitate fit --stage reach --resume {checkpoint}`"
         )
-    folder = memory_folder(checkpoint, cfg)
+    folder = data_folder(checkpoint, cfg)
     cat = load_catalog(folder)
     if system.data_fingerprint and cat.fingerprint != system.data_fingerprint:
         raise DatasetError(f"{folder} is not the dataset checkpoint {checkpoint} was fit on")
