@@ -55,6 +55,31 @@ def test_mutual_neighbours_skip_own_segment_and_need_both_ways() -> None:
     assert len(mutual_neighbours(feats, segment, k=1, max_dist=1e-4, min_gap=10)) == 0
 
 
+def test_mutual_neighbours_mask_only_the_diagonal_band_in_every_chunk() -> None:
+    """The own-segment mask is applied to a band of columns per chunk (for speed): the pairs
+    are those of the full-matrix mask, at chunk sizes that cut segments anywhere."""
+    rng = np.random.default_rng(3)
+    feats = rng.normal(size=(97, 6)).astype(np.float32)
+    feats[40:60] = feats[:20] + 0.01 * rng.normal(size=(20, 6)).astype(np.float32)  # a loop
+    feats /= np.linalg.norm(feats, axis=1, keepdims=True)
+    segment = np.repeat(np.arange(5), [30, 25, 12, 20, 10])
+    cos = feats @ feats.T
+    i, j = np.meshgrid(np.arange(97), np.arange(97), indexing="ij")
+    cos[(segment[i] == segment[j]) & (np.abs(i - j) < 8)] = -2.0  # the full mask
+    knn = np.argsort(-cos, axis=1, kind="stable")[:, :4]
+    dist = np.sqrt(np.clip(2 - 2 * np.take_along_axis(cos, knn, 1), 0, None))
+    want = {
+        (a, int(b))
+        for a in range(97)
+        for b, d in zip(knn[a], dist[a], strict=True)
+        if d < 1.5 and a < b and a in knn[b]
+    }
+    assert len(want) > 20
+    for chunk in (1, 7, 16, 97, 200):
+        got = mutual_neighbours(feats, segment, 4, 1.5, 8, chunk=chunk)
+        assert {(int(a), int(b)) for a, b in got} == want, chunk
+
+
 def test_the_nav_agent_reads_the_fit_data_or_says_which_to_pass(
     tiny_checkpoints: dict[str, Path], tmp_path: Path
 ) -> None:

@@ -58,9 +58,13 @@ def mutual_neighbours(
     for lo in range(0, n, chunk):
         rows = idx[lo : lo + chunk]
         cos = x[rows] @ x.T  # (c, F)
-        same_seg = seg[rows, None] == seg[None]
-        # a frame's own neighbours in time (and itself) say nothing about loops
-        cos[same_seg & ((rows[:, None] - idx[None]).abs() < min_gap)] = -2.0
+        # a frame's own neighbours in time (and itself) say nothing about loops. They lie in
+        # a band around the diagonal, so only its columns are masked: masking all F columns
+        # cost twice the similarities (bench/bench_nav.py)
+        a, b = max(0, lo - min_gap + 1), min(n, lo + len(rows) + min_gap - 1)
+        band = idx[a:b]
+        same_seg = seg[rows, None] == seg[None, a:b]
+        cos[:, a:b][same_seg & ((rows[:, None] - band[None]).abs() < min_gap)] = -2.0
         top = cos.topk(k, dim=1)
         knn[lo : lo + chunk] = top.indices
         kdist[lo : lo + chunk] = (2 - 2 * top.values).clamp(min=0).sqrt()
