@@ -85,7 +85,8 @@ def main() -> None:
         ("nav-inverse", "Inverse+nav"),
     )
     for prefix, label in groups:
-        for episodes in ("default", "extended"):
+        # -cap100k: the headline runs of the last round, before nav.max_closures=50000
+        for episodes in ("default", "extended", "default-cap100k", "extended-cap100k"):
             seeds = [
                 r
                 for r in rows

@@ -38,8 +38,10 @@ class NavConfig:
     closure_p: float = 0.5
     """a closure needs P(reachable) of its aligned pairs (median) and P(same place) of the
     pair itself at least this"""
-    max_closures: int = 100000
-    """keep at most the best this many closures"""
+    max_closures: int = 50000
+    """keep at most the best this many closures. On dev (pixel encoder, seed 0, 50 trials)
+    25,000, 50,000, 75,000 and 100,000 got 25, 37, 33 and 31 successes at precision 0.995,
+    0.990, 0.984 and 0.978: fewer closures cut the room apart, more join look-alikes"""
     closure_cost: float = 20.0
     """path cost of a loop closure (an action costs 1): at 2, 9 of 10 dev trials followed a
     wrong closure (about 7 % of them are wrong)"""
