@@ -3,11 +3,15 @@
 from __future__ import annotations
 
 import argparse
+import json
 from pathlib import Path
+
+import numpy as np
 
 from vaimitate.data.datamodule import WindowDataModule
 from vaimitate.learn.fit import load_system
 from vaimitate.learn.system import VARSystem
+from vaimitate.navigate.episodes import Episode, load_episodes
 
 
 def parser() -> argparse.ArgumentParser:
@@ -24,3 +28,12 @@ def load(args: argparse.Namespace) -> tuple[VARSystem, WindowDataModule]:
     dm = WindowDataModule(args.data, system.cfg)
     dm.setup("fit")
     return system, dm
+
+
+def nav_run(run: Path, episodes: str) -> tuple[dict[str, Episode], dict[str, np.ndarray], list]:
+    """An evaluate --out folder of one episode file: the episodes by name, their goal poses
+    (for the report only) and the run's trials."""
+    _, found = load_episodes(episodes)
+    eps = {e.name: e for e in found}
+    goals = {k: np.asarray(e.goal, np.float64) for k, e in eps.items()}
+    return eps, goals, json.loads((Path(run) / "trials.json").read_text())

@@ -26,7 +26,6 @@ view inside) is the ceiling. Pose truth labels the views; no comparator reads it
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
 
@@ -36,11 +35,11 @@ import torch
 from vaimitate.config import EvalConfig
 from vaimitate.learn.fit import load_system
 from vaimitate.learn.reach_stage import view_features
-from vaimitate.navigate.episodes import load_episodes
 from vaimitate.sim.camera import to_model_view
 from vaimitate.sim.world import world_from_description
 
 sys.path.insert(0, str(Path(__file__).parent))
+from common import nav_run  # noqa: E402  scripts/probes/common.py
 from stop_rule import auc, inside  # noqa: E402  scripts/probes/stop_rule.py
 
 
@@ -108,10 +107,7 @@ def main() -> None:
     args = ap.parse_args()
     system = load_system(args.checkpoint)
     heads = system.reach_heads
-    _, eps = load_episodes(args.episodes)
-    eps = {e.name: e for e in eps}
-    goals_pose = {k: np.asarray(e.goal, np.float64) for k, e in eps.items()}
-    trials = json.loads((args.run / "trials.json").read_text())
+    eps, goals_pose, trials = nav_run(args.run, args.episodes)
     views, goal_views = render_run(trials, eps, system.env)
     cfg = EvalConfig()
     pairs = list(zip(trials, views, strict=True))

@@ -14,7 +14,6 @@ the first checkpoint's re-rendered scores reproduce the trace's (median |dP| pri
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
 
@@ -24,9 +23,9 @@ import torch
 from vaimitate.config import EvalConfig
 from vaimitate.learn.fit import load_system
 from vaimitate.learn.reach_stage import view_features
-from vaimitate.navigate.episodes import load_episodes
 
 sys.path.insert(0, str(Path(__file__).parent))
+from common import nav_run  # noqa: E402
 from comparators import best_rule, render_run  # noqa: E402
 from stop_rule import auc, inside  # noqa: E402
 
@@ -51,10 +50,7 @@ def main() -> None:
     ap.add_argument("checkpoints", type=Path, nargs="+")
     ap.add_argument("--episodes", default="dev")
     args = ap.parse_args()
-    _, eps = load_episodes(args.episodes)
-    eps = {e.name: e for e in eps}
-    goals = {k: np.asarray(e.goal, np.float64) for k, e in eps.items()}
-    trials = json.loads((args.run / "trials.json").read_text())
+    eps, goals, trials = nav_run(args.run, args.episodes)
     env = load_system(args.checkpoints[0]).env
     views, goal_views = render_run(trials, eps, env)
     scores = [near_scores(c, views, goal_views, trials) for c in args.checkpoints]

@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import argparse
 import itertools
-import json
 import sys
 from pathlib import Path
 
@@ -26,12 +25,12 @@ import numpy as np
 
 from vaimitate.config import EvalConfig, NavConfig
 from vaimitate.learn.fit import load_system
-from vaimitate.navigate.episodes import load_episodes
 from vaimitate.navigate.nav_build import make_nav_agent
 from vaimitate.sim.camera import to_model_view
 from vaimitate.sim.world import world_from_description
 
 sys.path.insert(0, str(Path(__file__).parent))
+from common import nav_run  # noqa: E402  scripts/probes/common.py
 from stop_rule import inside, run_of  # noqa: E402  scripts/probes/stop_rule.py
 
 
@@ -55,10 +54,7 @@ def main() -> None:
     ap.add_argument("run", type=Path, help="a nav evaluate --out folder run with nav.stop_p=1.0")
     ap.add_argument("--episodes", default="dev")
     args = ap.parse_args()
-    _, eps_list = load_episodes(args.episodes)
-    eps = {e.name: e for e in eps_list}
-    goals = {k: np.asarray(e.goal, np.float64) for k, e in eps.items()}
-    trials = json.loads((args.run / "trials.json").read_text())
+    eps, goals, trials = nav_run(args.run, args.episodes)
     refs = goal_refs(args.checkpoint, eps)
     print("goal refs:", {k: round(v, 3) for k, v in sorted(refs.items())})
     cfg = EvalConfig()
