@@ -5,8 +5,9 @@ closed-loop successes on the near-goal and dev episodes. Writes results/ablation
     .venv/bin/python scripts/ablate_policy.py --rows today prev-none --episodes near dev
 
 Runs that finished before (runs/abl-<row>-s<seed>/summary.json) are kept, and so are finished
-evaluations. Every setting is chosen on these (near, dev) episodes; the canonical and extended
-files are evaluated only for the rows picked here, with `vaimitate evaluate` afterwards.
+evaluations; the table has every finished row, not only those asked for. Every setting is
+chosen on these (near, dev) episodes; the canonical and extended files are evaluated only for
+the rows picked here, with `vaimitate evaluate` afterwards.
 """
 
 from __future__ import annotations
@@ -86,7 +87,13 @@ def main() -> None:
     head = ["row", "val acc", "switch acc", "switch NLL"] + [f"acc h={h}" for h in HORIZONS]
     head += ["inverse acc", "fit s"] + [f"{e} successes" for e in args.episodes]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
-    for name in args.rows:
+    for name in ROWS:  # the asked rows, and every other row already done: the whole table
+        done = Path("runs") / f"abl-{name}-s{args.seed}"
+        finished = (done / "summary.json").exists() and all(
+            (out / f"{done.name}-{e}" / "summary.json").exists() for e in args.episodes
+        )
+        if name not in args.rows and not finished:
+            continue
         run_dir = fit_row(name, args, log)
         s = json.loads((run_dir / "summary.json").read_text())
         m, g = s["metrics"], s["goal_use"]
