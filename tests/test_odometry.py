@@ -122,7 +122,7 @@ def test_odometry_stop_pairs_label_one_window_by_its_actions() -> None:
 
 def test_across_stop_pairs_skip_one_windows_pairs_and_identical_views() -> None:
     pose = torch.zeros(2, 3, 3)  # every frame at one pose: all near by pose
-    phi = torch.randn(2, 3, 4)
+    phi = torch.randn(2, 3, 4, generator=torch.Generator().manual_seed(0))
     phi[1, 0] = phi[0, 0]  # an identical view in the other window: left out
     near, far = across_pairs(phi, pose)
     assert far.numel() == 0 and near.numel() == 3 * 3 - 1

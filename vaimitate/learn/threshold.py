@@ -45,6 +45,9 @@ NEAR_MAX_GAP = 1
 """near pairs: frames 1..NEAR_MAX_GAP steps apart (gap 0, a frame with itself, tells nothing)"""
 FAR_MIN_GAP = 10
 """far pairs: frames more than FAR_MIN_GAP steps apart"""
+IDENTICAL = 1e-2
+"""``pose-across``: pairs of views closer than this unit distance are the same image (a no-op
+or a repeated frame), left out; two different views of the room are never this close"""
 
 
 class Calibration(NamedTuple):
@@ -125,7 +128,8 @@ def across_pairs(
     turn = pose[i, 2] - pose[j, 2]
     apart_deg = torch.rad2deg(torch.atan2(turn.sin(), turn.cos()).abs())
     is_near = (apart_m < near_m) & (apart_deg < near_deg)
-    seen = dist > 1e-6
+    # identical views: 2 - 2cos in float32 leaves them about 3e-4 apart, never exactly 0
+    seen = dist > IDENTICAL
     far = dist[~is_near & seen]
     stride = max(1, -(-far.numel() // MAX_FAR_PAIRS))
     return dist[is_near & seen], far[::stride]
