@@ -258,8 +258,9 @@ def fit(
 ) -> None:
     """Train the forward, inverse and policy models on goal-relabelled windows, then the
     reach stage of the `nav` agent: a pixel encoder (reach.encoder=pixels, the default; or
-    reach.encoder=features to read φ), a reachability head and a local controller (settings:
-    --set reach.KEY=V)."""
+    reach.encoder=features to read φ), a reachability head and a local controller, on pairs
+    labelled by their gap in actions (reach.labels=gaps, the default) or by the robot's
+    integrated actions (reach.labels=odometry) (settings: --set reach.KEY=V)."""
     with clean_errors():
         from vaimitate.learn.fit import fit as run_fit
 
