@@ -37,3 +37,12 @@ def nav_run(run: Path, episodes: str) -> tuple[dict[str, Episode], dict[str, np.
     eps = {e.name: e for e in found}
     goals = {k: np.asarray(e.goal, np.float64) for k, e in eps.items()}
     return eps, goals, json.loads((Path(run) / "trials.json").read_text())
+
+
+def stop_run_parser(doc: str) -> argparse.ArgumentParser:
+    """``CHECKPOINT RUN [--episodes dev]``: a checkpoint and its stop-disabled nav run."""
+    ap = argparse.ArgumentParser(description=doc.splitlines()[0])
+    ap.add_argument("checkpoint", type=Path)
+    ap.add_argument("run", type=Path, help="a nav evaluate --out folder run with nav.stop_p=1.0")
+    ap.add_argument("--episodes", default="dev")
+    return ap

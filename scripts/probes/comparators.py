@@ -25,7 +25,6 @@ view inside) is the ceiling. Pose truth labels the views; no comparator reads it
 
 from __future__ import annotations
 
-import argparse
 import sys
 from pathlib import Path
 
@@ -39,7 +38,7 @@ from vaimitate.sim.camera import to_model_view
 from vaimitate.sim.world import world_from_description
 
 sys.path.insert(0, str(Path(__file__).parent))
-from common import nav_run  # noqa: E402  scripts/probes/common.py
+from common import nav_run, stop_run_parser  # noqa: E402  scripts/probes/common.py
 from stop_rule import auc, inside  # noqa: E402  scripts/probes/stop_rule.py
 
 
@@ -99,10 +98,7 @@ def best_rule(trials, goals_pose, scores, hops=(4, 10, 20, np.inf)) -> tuple[int
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("checkpoint", type=Path)
-    ap.add_argument("run", type=Path, help="a nav evaluate --out folder run with nav.stop_p=1.0")
-    ap.add_argument("--episodes", default="dev")
+    ap = stop_run_parser(__doc__)
     ap.add_argument("--pixel-head", type=Path, default=None)
     args = ap.parse_args()
     system = load_system(args.checkpoint)

@@ -16,7 +16,6 @@ inside) and, with ratio 0, the fixed rules of stop_rule.py (same counts).
 
 from __future__ import annotations
 
-import argparse
 import itertools
 import sys
 from pathlib import Path
@@ -30,7 +29,7 @@ from vaimitate.sim.camera import to_model_view
 from vaimitate.sim.world import world_from_description
 
 sys.path.insert(0, str(Path(__file__).parent))
-from common import nav_run  # noqa: E402  scripts/probes/common.py
+from common import nav_run, stop_run_parser  # noqa: E402  scripts/probes/common.py
 from stop_rule import inside, run_of  # noqa: E402  scripts/probes/stop_rule.py
 
 
@@ -49,10 +48,7 @@ def goal_refs(checkpoint: Path, eps: dict) -> dict[str, float]:
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("checkpoint", type=Path)
-    ap.add_argument("run", type=Path, help="a nav evaluate --out folder run with nav.stop_p=1.0")
-    ap.add_argument("--episodes", default="dev")
+    ap = stop_run_parser(__doc__)
     args = ap.parse_args()
     eps, goals, trials = nav_run(args.run, args.episodes)
     refs = goal_refs(args.checkpoint, eps)

@@ -19,7 +19,6 @@ ignored, so this is an upper bound for the scan).
 
 from __future__ import annotations
 
-import argparse
 import math
 import sys
 from pathlib import Path
@@ -36,7 +35,7 @@ from vaimitate.sim.camera import to_model_view
 from vaimitate.sim.world import world_from_description
 
 sys.path.insert(0, str(Path(__file__).parent))
-from common import nav_run  # noqa: E402
+from common import nav_run, stop_run_parser  # noqa: E402
 from comparators import best_rule  # noqa: E402
 from stop_rule import auc, inside  # noqa: E402
 
@@ -59,10 +58,7 @@ def turned_neighbours(odo: np.ndarray, segment: np.ndarray, node: int, turn_deg:
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("checkpoint", type=Path)
-    ap.add_argument("run", type=Path, help="a nav evaluate --out folder run with nav.stop_p=1.0")
-    ap.add_argument("--episodes", default="dev")
+    ap = stop_run_parser(__doc__)
     args = ap.parse_args()
     eps, goals, trials = nav_run(args.run, args.episodes)
     system = load_system(args.checkpoint)
