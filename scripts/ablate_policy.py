@@ -51,8 +51,16 @@ def run(cmd: list[str], log: Path) -> None:
     subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
 
 
+def run_dir_of(name: str, seed: int) -> Path:
+    return Path("runs") / f"abl-{name}-s{seed}"
+
+
+def eval_dir_of(run_dir: Path, episodes: str) -> Path:
+    return Path("results") / "ablation" / f"{run_dir.name}-{episodes}"
+
+
 def fit_row(name: str, args: argparse.Namespace, log: Path) -> Path:
-    run_dir = Path("runs") / f"abl-{name}-s{args.seed}"
+    run_dir = run_dir_of(name, args.seed)
     if not (run_dir / "summary.json").exists():
         cmd = [*V, "fit", "--data", args.data, "--max-epochs", str(args.epochs)]
         cmd += ["--seed", str(args.seed), "--runs", "runs", "--name", run_dir.name, *ROWS[name]]
@@ -63,7 +71,7 @@ def fit_row(name: str, args: argparse.Namespace, log: Path) -> Path:
 
 
 def eval_row(run_dir: Path, episodes: str, args: argparse.Namespace, log: Path) -> dict:
-    out = Path("results") / "ablation" / f"{run_dir.name}-{episodes}"
+    out = eval_dir_of(run_dir, episodes)
     if not (out / "summary.json").exists():
         cmd = [*V, "evaluate", "--agent", "ours", "--checkpoint"]
         cmd += [str(run_dir / "checkpoints" / "last.ckpt"), "--episodes", episodes]
@@ -88,9 +96,9 @@ def main() -> None:
     head += ["inverse acc", "fit s"] + [f"{e} successes" for e in args.episodes]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for name in ROWS:  # the asked rows, and every other row already done: the whole table
-        done = Path("runs") / f"abl-{name}-s{args.seed}"
+        done = run_dir_of(name, args.seed)
         finished = (done / "summary.json").exists() and all(
-            (out / f"{done.name}-{e}" / "summary.json").exists() for e in args.episodes
+            (eval_dir_of(done, e) / "summary.json").exists() for e in args.episodes
         )
         if name not in args.rows and not finished:
             continue

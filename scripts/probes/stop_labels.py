@@ -21,8 +21,7 @@ import torch
 
 from vaimitate.data.datamodule import WindowDataModule
 from vaimitate.learn.fit import load_system
-from vaimitate.learn.odometry import env_steps, window_odometry
-from vaimitate.learn.threshold import PAIR_LABELS, STOP_RULES, across_pairs
+from vaimitate.learn.threshold import PAIR_LABELS, STOP_RULES, across_pairs, labelled_pairs
 
 
 def main() -> None:
@@ -36,15 +35,15 @@ def main() -> None:
     dm = WindowDataModule(args.data, cfg)
     dm.setup("validate")
     pairs: dict[str, tuple[list, list]] = {k: ([], []) for k in [*PAIR_LABELS, "truth"]}
-    steps = env_steps(system.env)
     with torch.no_grad():
         for b, batch in enumerate(dm.val_dataloader()):
             if b >= args.batches:
                 break
             phi = system.encode(batch.obs.flatten(0, 1)).view(*batch.obs.shape[:2], -1)
-            for name, label in PAIR_LABELS.items():
-                where = window_odometry(batch.action, *steps) if name == "odometry" else batch.pose
-                near, far = label(phi, where, cfg.stop_m, cfg.stop_deg)
+            for name in PAIR_LABELS:
+                near, far = labelled_pairs(
+                    name, phi, batch.pose, batch.action, system.env, cfg.stop_m, cfg.stop_deg
+                )
                 pairs[name][0].append(near)
                 pairs[name][1].append(far)
             near, far = across_pairs(phi, batch.pose, cfg.stop_m, cfg.stop_deg)

@@ -59,10 +59,11 @@ def catalog_odometry(cat: Catalog) -> np.ndarray:
     return segment_odometry(cat.action, cat.segment, *env_steps(cat.env))
 
 
-def relative(odo: np.ndarray, pairs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """odo: (F, 3) from ``segment_odometry``; pairs: (N, 2) frames of one segment each ->
-    (N,) distance in m and (N,) absolute heading difference in degrees (in [0, 180])."""
-    a, b = odo[pairs[:, 0]], odo[pairs[:, 1]]
+def relative(pose: np.ndarray, pairs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """pose: (F, 3) [x, y, yaw] (``segment_odometry``'s, for pairs of one segment, or recorded
+    poses); pairs: (N, 2) frames -> (N,) distance in m and (N,) absolute heading difference in
+    degrees (in [0, 180])."""
+    a, b = pose[pairs[:, 0]], pose[pairs[:, 1]]
     m = np.hypot(a[:, 0] - b[:, 0], a[:, 1] - b[:, 1])
     deg = np.abs(np.degrees((a[:, 2] - b[:, 2] + np.pi) % (2 * np.pi) - np.pi))
     return m, deg

@@ -211,9 +211,8 @@ def calibration(
     pairs = pairs[: n + n // 2]
     p = heads.reach(u[pairs[:, 0]], u[pairs[:, 1]]).float().softmax(-1).numpy()
     near, reach = p[:, 0], p[:, :2].sum(1)
-    a, b = cat.pose[pairs[:, 0]].astype(np.float64), cat.pose[pairs[:, 1]].astype(np.float64)
-    m = np.hypot(a[:, 0] - b[:, 0], a[:, 1] - b[:, 1])
-    deg = np.abs(np.degrees((a[:, 2] - b[:, 2] + np.pi) % (2 * np.pi) - np.pi))
+    pose = cat.pose.astype(np.float64)
+    m, deg = relative(pose, pairs)
     region = (m <= 0.5) & (deg <= 45)
     by_distance = []
     for lo, hi in zip(DIST_BINS_M[:-1], DIST_BINS_M[1:], strict=True):
@@ -231,9 +230,7 @@ def calibration(
     # steps to the side of each other (the dev stops beside the goal)
     one = frames.ahead(n // 2, 0, cfg.far_gap, rng)
     p_one = heads.reach(u[one[:, 0]], u[one[:, 1]]).float().softmax(-1)[:, 0].numpy()
-    a, b = cat.pose[one[:, 0]].astype(np.float64), cat.pose[one[:, 1]].astype(np.float64)
-    m_one = np.hypot(a[:, 0] - b[:, 0], a[:, 1] - b[:, 1])
-    deg_one = np.abs(np.degrees((a[:, 2] - b[:, 2] + np.pi) % (2 * np.pi) - np.pi))
+    m_one, deg_one = relative(pose, one)
     auc_one = _auc(p_one, (m_one <= 0.5) & (deg_one <= 45))
     cpairs, label = controller_pairs(frames, cat.action, n, cfg, rng)
     pred = heads.controller(u[cpairs[:, 0]], u[cpairs[:, 1]]).argmax(-1).numpy()

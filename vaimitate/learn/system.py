@@ -27,8 +27,13 @@ from vaimitate.data.batch import Window
 from vaimitate.learn import losses
 from vaimitate.learn.goal_use import GoalUse, window_horizons
 from vaimitate.learn.objective import FORWARD_LOSSES, Terms, weighted_sum
-from vaimitate.learn.odometry import env_steps, window_odometry
-from vaimitate.learn.threshold import PAIR_LABELS, STOP_RULES, gather_1d, unit_distance
+from vaimitate.learn.threshold import (
+    PAIR_LABELS,
+    STOP_RULES,
+    gather_1d,
+    labelled_pairs,
+    unit_distance,
+)
 from vaimitate.models import (
     FUSIONS,
     N_ACTIONS,
@@ -241,11 +246,15 @@ class VARSystem(L.LightningModule):
             prev = batch.prev_action.flatten()
             self.goal_use.update(out.policy_logits, out.action, prev, horizon)
         if not train:
-            label = PAIR_LABELS[self.cfg.stop_pairs]
-            where = batch.pose
-            if self.cfg.stop_pairs == "odometry":  # the window's own actions, not its poses
-                where = window_odometry(batch.action, *env_steps(self.env))
-            near, far = label(out.phi.detach(), where, self.cfg.stop_m, self.cfg.stop_deg)
+            near, far = labelled_pairs(
+                self.cfg.stop_pairs,
+                out.phi.detach(),
+                batch.pose,
+                batch.action,
+                self.env,
+                self.cfg.stop_m,
+                self.cfg.stop_deg,
+            )
             self._near.append(near)
             self._far.append(far)
         return out.loss

@@ -38,6 +38,8 @@ import torch
 import torch.nn.functional as F
 from torch import Tensor
 
+from vaimitate.learn.odometry import env_steps, window_odometry
+
 MAX_FAR_PAIRS = 65_536
 """``pose`` labels keep at most this many far pairs per batch (an even stride over them), so a
 large batch does not hold B²(T+1)² distances; near pairs are few and all kept"""
@@ -89,6 +91,38 @@ def step_pairs(
     return dist[:, near].flatten(), dist[:, far].flatten()
 
 
+def _apart(a: Tensor, b: Tensor) -> tuple[Tensor, Tensor]:
+    """a, b: (..., 3) x, y, yaw -> (...) metres apart and (...) headings apart in degrees,
+    wrapped to [0, 180]."""
+    turn = a[..., 2] - b[..., 2]
+    return (a[..., :2] - b[..., :2]).norm(dim=-1), torch.rad2deg(
+        torch.atan2(turn.sin(), turn.cos()).abs()
+    )
+
+
+def _batch_pairs(
+    phi: Tensor, pose: Tensor, near_m: float, near_deg: float, across: bool
+) -> tuple[Tensor, Tensor]:
+    """phi: (B, T+1, D), pose: (B, T+1, 3) -> (P,) unit distances of the batch's frame pairs
+    (each once; only pairs of two different windows when ``across``) and (P,) bool: near by
+    pose (closer than ``near_m`` and ``near_deg``)."""
+    b, n = phi.shape[:2]
+    phi, pose = phi.flatten(0, 1), pose.flatten(0, 1).to(phi.device).float()  # (N, D), (N, 3)
+    i, j = torch.triu_indices(len(phi), len(phi), 1, device=phi.device)  # each pair once
+    if across:
+        window = torch.arange(b, device=phi.device).repeat_interleave(n)  # (N,)
+        keep = window[i] != window[j]
+        i, j = i[keep], j[keep]
+    apart_m, apart_deg = _apart(pose[i], pose[j])
+    return _pair_distances(phi)[i, j], (apart_m < near_m) & (apart_deg < near_deg)
+
+
+def _few(far: Tensor) -> Tensor:
+    """At most about ``MAX_FAR_PAIRS`` far distances, an even stride over them."""
+    stride = max(1, -(-far.numel() // MAX_FAR_PAIRS))  # ceil; 1 for the default 16 x 21 frames
+    return far[::stride]
+
+
 def pose_pairs(
     phi: Tensor, pose: Tensor, near_m: float = 0.5, near_deg: float = 45.0
 ) -> tuple[Tensor, Tensor]:
@@ -97,16 +131,8 @@ def pose_pairs(
     Every pair of the batch's B(T+1) frames, across windows: near when the positions are less
     than ``near_m`` apart and the headings less than ``near_deg``, far otherwise.
     """
-    phi, pose = phi.flatten(0, 1), pose.flatten(0, 1).to(phi.device).float()  # (N, D), (N, 3)
-    i, j = torch.triu_indices(len(phi), len(phi), 1, device=phi.device)  # each pair once
-    dist = _pair_distances(phi)[i, j]
-    apart_m = (pose[i, :2] - pose[j, :2]).norm(dim=-1)
-    turn = pose[i, 2] - pose[j, 2]
-    apart_deg = torch.rad2deg(torch.atan2(turn.sin(), turn.cos()).abs())  # wrapped to [0, 180]
-    is_near = (apart_m < near_m) & (apart_deg < near_deg)
-    far = dist[~is_near]
-    stride = max(1, -(-far.numel() // MAX_FAR_PAIRS))  # ceil; 1 for the default 16 x 21 frames
-    return dist[is_near], far[::stride]
+    dist, is_near = _batch_pairs(phi, pose, near_m, near_deg, across=False)
+    return dist[is_near], _few(dist[~is_near])
 
 
 def across_pairs(
@@ -117,22 +143,10 @@ def across_pairs(
 
     Why: two frames of one window are the easiest near pairs there are, and a test goal is
     never in the window the agent starts in."""
-    b, n = phi.shape[:2]
-    window = torch.arange(b, device=phi.device).repeat_interleave(n)  # (B(T+1),)
-    phi, pose = phi.flatten(0, 1), pose.flatten(0, 1).to(phi.device).float()
-    i, j = torch.triu_indices(len(phi), len(phi), 1, device=phi.device)
-    keep = window[i] != window[j]
-    i, j = i[keep], j[keep]
-    dist = _pair_distances(phi)[i, j]
-    apart_m = (pose[i, :2] - pose[j, :2]).norm(dim=-1)
-    turn = pose[i, 2] - pose[j, 2]
-    apart_deg = torch.rad2deg(torch.atan2(turn.sin(), turn.cos()).abs())
-    is_near = (apart_m < near_m) & (apart_deg < near_deg)
+    dist, is_near = _batch_pairs(phi, pose, near_m, near_deg, across=True)
     # identical views: 2 - 2cos in float32 leaves them about 3e-4 apart, never exactly 0
     seen = dist > IDENTICAL
-    far = dist[~is_near & seen]
-    stride = max(1, -(-far.numel() // MAX_FAR_PAIRS))
-    return dist[is_near & seen], far[::stride]
+    return dist[is_near & seen], _few(dist[~is_near & seen])
 
 
 def odometry_pairs(
@@ -146,9 +160,7 @@ def odometry_pairs(
     segment (a bump ends a segment), so every action moved by its nominal step."""
     dist = _pair_distances(phi)  # (B, T+1, T+1)
     odo = odo.to(phi.device).float()
-    apart_m = (odo[:, :, None, :2] - odo[:, None, :, :2]).norm(dim=-1)
-    turn = odo[:, :, None, 2] - odo[:, None, :, 2]
-    apart_deg = torch.rad2deg(torch.atan2(turn.sin(), turn.cos()).abs())
+    apart_m, apart_deg = _apart(odo[:, :, None], odo[:, None])  # (B, T+1, T+1) each
     steps = torch.arange(phi.shape[1], device=phi.device)
     later = (steps[None, :] - steps[:, None]) >= 1  # (T+1, T+1): each pair once, never i = i
     is_near = (apart_m < near_m) & (apart_deg < near_deg)
@@ -162,7 +174,23 @@ PAIR_LABELS: dict[str, Callable[[Tensor, Tensor, float, float], tuple[Tensor, Te
     "steps": step_pairs,
 }
 """fit's ``stop_pairs``: how validation frame pairs are labelled near and far (``odometry``
-is handed each window's odometry in place of its poses)"""
+is handed each window's odometry in place of its poses: ``labelled_pairs``)"""
+
+
+def labelled_pairs(
+    how: str,
+    phi: Tensor,
+    pose: Tensor,
+    action: Tensor,
+    env: dict | None,
+    near_m: float,
+    near_deg: float,
+) -> tuple[Tensor, Tensor]:
+    """phi: (B, T+1, D), pose: (B, T+1, 3), action: (B, T) of a batch of windows -> (near,
+    far) distances by the labelling ``how`` (``PAIR_LABELS``); ``odometry`` reads the windows'
+    actions integrated with ``env``'s step sizes instead of their poses."""
+    where = window_odometry(action, *env_steps(env)) if how == "odometry" else pose
+    return PAIR_LABELS[how](phi, where, near_m, near_deg)
 
 
 def gather_1d(
