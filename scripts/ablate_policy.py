@@ -1,8 +1,11 @@
 """The policy ablation (issue 8): one fit per training choice, its goal-use figures, and its
 closed-loop successes on the near-goal and dev episodes. Writes results/ablation/table.md.
 
-    .venv/bin/python scripts/ablate_policy.py --data data/exploration --epochs 10 --seed 0
-    .venv/bin/python scripts/ablate_policy.py --rows today prev-none --episodes near dev
+    .venv/bin/python scripts/ablate_policy.py --data data/exploration --epochs 10 --seeds 0
+    .venv/bin/python scripts/ablate_policy.py --rows today prev-none --seeds 0 1 2
+
+Every finished (row, seed) is a line of the table, and a row with several seeds gets a line
+with their trials pooled.
 
 Runs that finished before (runs/abl-<row>-s<seed>/summary.json) are kept, and so are finished
 evaluations; the table has every finished row, not only those asked for. Every setting is
@@ -17,6 +20,8 @@ import json
 import subprocess
 import sys
 from pathlib import Path
+
+from vaimitate.navigate.trials import wilson
 
 V = [sys.executable, "-m", "vaimitate"]
 # row name -> fit arguments; every key off is today's behaviour ("today")
@@ -59,11 +64,11 @@ def eval_dir_of(run_dir: Path, episodes: str) -> Path:
     return Path("results") / "ablation" / f"{run_dir.name}-{episodes}"
 
 
-def fit_row(name: str, args: argparse.Namespace, log: Path) -> Path:
-    run_dir = run_dir_of(name, args.seed)
+def fit_row(name: str, seed: int, args: argparse.Namespace, log: Path) -> Path:
+    run_dir = run_dir_of(name, seed)
     if not (run_dir / "summary.json").exists():
         cmd = [*V, "fit", "--data", args.data, "--max-epochs", str(args.epochs)]
-        cmd += ["--seed", str(args.seed), "--runs", "runs", "--name", run_dir.name, *ROWS[name]]
+        cmd += ["--seed", str(seed), "--runs", "runs", "--name", run_dir.name, *ROWS[name]]
         # no reach stage: the policy rows never read it, and its pixel encoder costs ~20 min
         cmd += ["--set", "reach.enabled=false"]
         run(cmd, log)
@@ -80,11 +85,36 @@ def eval_row(run_dir: Path, episodes: str, args: argparse.Namespace, log: Path) 
     return json.loads((out / "summary.json").read_text())["rows"][0]
 
 
+def finished(name: str, seed: int, episodes: list[str]) -> bool:
+    done = run_dir_of(name, seed)
+    return (done / "summary.json").exists() and all(
+        (eval_dir_of(done, e) / "summary.json").exists() for e in episodes
+    )
+
+
+def successes(r: dict) -> str:
+    return f"{r['successes']}/{r['trials']} [{r['ci95'][0]:.2f}, {r['ci95'][1]:.2f}]"
+
+
+def row_cells(name: str, seed: int, args: argparse.Namespace, log: Path) -> tuple[list, list]:
+    """(the table's cells for one fit, its evaluation rows per episode file)."""
+    run_dir = fit_row(name, seed, args, log)
+    s = json.loads((run_dir / "summary.json").read_text())
+    m, g = s["metrics"], s["goal_use"]
+    by_h = g["policy_acc_by_horizon"]
+    cells = [name, str(seed), f"{m['val/policy_acc']:.3f}", f"{g['policy_acc_switch']:.3f}"]
+    cells += [f"{g['policy_nll_switch']:.3f}"]
+    cells += [f"{by_h[h - 1]:.3f}" if h <= len(by_h) else "–" for h in HORIZONS]
+    cells += [f"{m['val/inverse_acc']:.3f}", f"{s['wall_seconds']:.0f}"]
+    evals = [eval_row(run_dir, e, args, log) for e in args.episodes]
+    return cells + [successes(r) for r in evals], evals
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--data", default="data/exploration")
     ap.add_argument("--epochs", type=int, default=10)
-    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--seeds", type=int, nargs="+", default=[0])
     ap.add_argument("--trials", type=int, default=5)
     ap.add_argument("--rows", nargs="+", default=list(ROWS), choices=list(ROWS))
     ap.add_argument("--episodes", nargs="*", default=["near", "dev"])
@@ -92,30 +122,35 @@ def main() -> None:
     out = Path("results") / "ablation"
     out.mkdir(parents=True, exist_ok=True)
     log = out / "commands.txt"
-    head = ["row", "val acc", "switch acc", "switch NLL"] + [f"acc h={h}" for h in HORIZONS]
-    head += ["inverse acc", "fit s"] + [f"{e} successes" for e in args.episodes]
+    head = ["row", "seed", "val acc", "switch acc", "switch NLL"]
+    head += [f"acc h={h}" for h in HORIZONS] + ["inverse acc", "fit s"]
+    head += [f"{e} successes" for e in args.episodes]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    pooled_head = ["row", "seeds", "switch acc (mean)"] + [f"{e} (pooled)" for e in args.episodes]
+    pooled = ["| " + " | ".join(pooled_head) + " |", "|" + "---|" * len(pooled_head)]
     for name in ROWS:  # the asked rows, and every other row already done: the whole table
-        done = run_dir_of(name, args.seed)
-        finished = (done / "summary.json").exists() and all(
-            (eval_dir_of(done, e) / "summary.json").exists() for e in args.episodes
-        )
-        if name not in args.rows and not finished:
-            continue
-        run_dir = fit_row(name, args, log)
-        s = json.loads((run_dir / "summary.json").read_text())
-        m, g = s["metrics"], s["goal_use"]
-        by_h = g["policy_acc_by_horizon"]
-        cells = [name, f"{m['val/policy_acc']:.3f}", f"{g['policy_acc_switch']:.3f}"]
-        cells += [f"{g['policy_nll_switch']:.3f}"]
-        cells += [f"{by_h[h - 1]:.3f}" if h <= len(by_h) else "–" for h in HORIZONS]
-        cells += [f"{m['val/inverse_acc']:.3f}", f"{s['wall_seconds']:.0f}"]
-        for e in args.episodes:
-            r = eval_row(run_dir, e, args, log)
-            cells.append(f"{r['successes']}/{r['trials']} [{r['ci95'][0]:.2f}, {r['ci95'][1]:.2f}]")
-        lines.append("| " + " | ".join(cells) + " |")
-        (out / "table.md").write_text("\n".join(lines) + "\n")
-        print(lines[-1], flush=True)
+        seeds = [s for s in range(10) if s in args.seeds and name in args.rows]
+        seeds = sorted(set(seeds) | {s for s in range(10) if finished(name, s, args.episodes)})
+        done = []
+        for seed in seeds:
+            cells, evals = row_cells(name, seed, args, log)
+            done.append((float(cells[3]), evals))
+            lines.append("| " + " | ".join(cells) + " |")
+            (out / "table.md").write_text("\n".join(lines) + "\n")
+            print(lines[-1], flush=True)
+        if len(done) > 1:  # several training seeds: their trials pooled
+            cells = [name, ",".join(map(str, seeds)), f"{sum(d[0] for d in done) / len(done):.3f}"]
+            for k in range(len(args.episodes)):
+                wins = sum(d[1][k]["successes"] for d in done)
+                n = sum(d[1][k]["trials"] for d in done)
+                lo, hi = wilson(wins, n)
+                cells.append(f"{wins}/{n} [{lo:.2f}, {hi:.2f}]")
+            pooled.append("| " + " | ".join(cells) + " |")
+    text = "\n".join(lines) + "\n"
+    if len(pooled) > 2:
+        text += "\nTraining seeds pooled (Wilson 95 % intervals):\n\n" + "\n".join(pooled) + "\n"
+    (out / "table.md").write_text(text)
+    print(text)
 
 
 if __name__ == "__main__":

@@ -67,6 +67,33 @@ def run_of(mask: np.ndarray, steps: int) -> np.ndarray:
     return out
 
 
+def peak_rule(p: float, drop: float, wait: int, which: int = 0, hops: float = np.inf):
+    """A causal peak stop: armed at the first view scoring >= ``p`` (within ``hops``), it
+    stops at the first later view whose score fell more than ``drop`` below the best since
+    arming (the peak was one action back), or ``wait`` views after arming, whichever is first.
+    Why: the score peaks inside the region in most reached trials, but its level differs by
+    goal, so a fixed threshold stops on the way up."""
+
+    def rule(gp: np.ndarray, tg: np.ndarray) -> np.ndarray:
+        s = gp[:, which]
+        out = np.zeros(len(s), bool)
+        armed = np.flatnonzero((s >= p) & (tg <= hops))
+        if not len(armed):
+            return out
+        a = int(armed[0])
+        best = s[a]
+        for t in range(a + 1, min(len(s), a + wait + 1)):
+            if s[t] < best - drop:
+                out[t] = True
+                return out
+            best = max(best, s[t])
+        if a + wait < len(s):  # a trial that ended first timed out
+            out[a + wait] = True
+        return out
+
+    return rule
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("run", type=Path, help="an evaluate --out folder, run with nav.stop_p=1.0")
@@ -126,6 +153,16 @@ def main() -> None:
     print("successes false-stops  score    p  steps  hops  where")
     for w, _, name, p, steps, hops, f, where in rows[:25]:
         print(f"{w:9d} {f:12d}  {name:5s} {p:4.1f} {steps:6d} {hops:5}  {where}")
+    peaks = []
+    for p, drop, wait, hops in itertools.product(
+        (0.3, 0.4, 0.5, 0.6), (0.0, 0.05, 0.1, 0.2), (3, 6, 10, 20), (10, np.inf)
+    ):
+        w, f = score(trials, goals, peak_rule(p, drop, wait, hops=hops), "view_to_goal")
+        peaks.append((w, -f, p, drop, wait, hops, f))
+    peaks.sort(key=lambda r: r[:2], reverse=True)
+    print("peak rules (near, view_to_goal): successes false-stops  p  drop  wait  hops")
+    for w, _, p, drop, wait, hops, f in peaks[:15]:
+        print(f"{w:9d} {f:12d}  {p:4.1f} {drop:5.2f} {wait:5d} {hops:5}")
     today = score(trials, goals, lambda gp, tg: run_of((gp[:, 0] >= 0.4) & (tg <= 4), 2))
     print(
         f"the old rule (near >= 0.4 on 2 views, node <= 4): {today[0]} successes, "
