@@ -17,7 +17,7 @@ from vaimitate.learn.reach import FAR, Frames, controller_pairs, reach_pairs
 from vaimitate.learn.system import VARSystem
 from vaimitate.models.reach import PairHeads, gap_bins
 from vaimitate.navigate.goal import attach_goal
-from vaimitate.navigate.graph import verified_closures
+from vaimitate.navigate.graph import per_frame, verified_closures
 from vaimitate.navigate.memory import TopoMemory, mutual_neighbours
 from vaimitate.navigate.nav_agent import FAILED, FORWARD
 from vaimitate.navigate.nav_build import make_nav_agent
@@ -182,11 +182,37 @@ def test_cli_nav_agent_end_to_end(tiny_checkpoints: dict[str, Path], tmp_path: P
     assert "closure_precision" in rows[0]
 
 
+def test_a_frame_keeps_at_most_its_limit_of_closures_best_first() -> None:
+    # closures (best first): 0-1, 0-2, 3-4, 1-2, 0-3; frame 0 is in three of them
+    pairs = np.array([[0, 1], [0, 2], [3, 4], [1, 2], [0, 3]])
+    order = np.arange(5)
+    assert per_frame(order, pairs, 1, 5).tolist() == [0, 2]  # 0-2 and 1-2 reuse a frame
+    assert per_frame(order, pairs, 2, 5).tolist() == [0, 1, 2, 3]  # 0-3: frame 0 is full
+    assert per_frame(order, pairs, 3, 5).tolist() == [0, 1, 2, 3, 4]
+    assert per_frame(order[::-1], pairs, 1, 5).tolist() == [4, 3]  # the order decides
+    # the graph's closures with a limit: a subset of those without, none over the limit
+    u, segment = _layout()
+    cfg = NavConfig(candidates=3, closure_dist=0.3, min_gap=6, window=2, closure_p=0.8)
+    free, _ = verified_closures(_scorer(), u, segment, cfg)
+    assert np.bincount(free.ravel()).max() == 3  # the revisit: a frame with 3 closures
+    for limit in (1, 2):
+        kept, _ = verified_closures(
+            _scorer(), u, segment, NavConfig(**{**vars(cfg), "closures_per_frame": limit})
+        )
+        assert {tuple(p) for p in kept.tolist()} < {tuple(p) for p in free.tolist()}
+        assert np.bincount(kept.ravel()).max() == limit
+
+
 def test_bad_nav_and_reach_settings_are_one_line(
     tiny_checkpoints: dict[str, Path], tiny_dataset: Path, tmp_path: Path
 ) -> None:
     ckpt = str(tiny_checkpoints["ours"])
-    for setting in ("nav.score=bogus", "nav.goal_nodes=0", "nav.stop_p=2"):
+    for setting in (
+        "nav.score=bogus",
+        "nav.goal_nodes=0",
+        "nav.stop_p=2",
+        "nav.closures_per_frame=-1",
+    ):
         res = runner.invoke(
             app,
             [

@@ -12,7 +12,8 @@ them, with its sequence check:
 3. verify: the median, over offsets o in -window..window, of P(reachable) of the aligned pair
    (i + o, j + o) (both inside their segments). A true closure's neighbours are at most 2|o|
    actions apart, so reachable; a look-alike's neighbours are not;
-4. keep the best ``max_closures`` whose score and verified median are both >= ``closure_p``.
+4. keep the best ``max_closures`` whose score and verified median are both >= ``closure_p``
+   (with ``closures_per_frame`` > 0, at most that many at any one frame, best first).
 
 ``closures=mutual`` keeps step 1 alone (the ablation). The closures are cached beside the
 shards, keyed by features, heads and settings.
@@ -81,8 +82,28 @@ def verified_closures(
     )
     ok = checked >= cfg.closure_p
     pairs, checked = pairs[ok], np.minimum(checked[ok], score[ok])
-    best = np.argsort(-checked, kind="stable")[: cfg.max_closures]
+    best = np.argsort(-checked, kind="stable")
+    if cfg.closures_per_frame > 0:
+        best = per_frame(best, pairs, cfg.closures_per_frame, len(u))
+    best = best[: cfg.max_closures]
     return pairs[best], checked[best]
+
+
+def per_frame(order: np.ndarray, pairs: np.ndarray, limit: int, n: int) -> np.ndarray:
+    """(C,) closure indices, best first -> those kept greedily while both of a closure's
+    frames have fewer than ``limit`` kept closures. Why: the best-scored closures crowd into
+    the room's distinctive places (scripts/probes/closure_verify.py: the best 50,000 leave
+    9 % of the frames outside the largest strongly connected component), and a place needs
+    one closure, not twenty."""
+    count = np.zeros(n, np.int32)
+    kept = np.zeros(len(order), bool)
+    for k, c in enumerate(order):
+        i, j = pairs[c]
+        if count[i] < limit and count[j] < limit:
+            kept[k] = True
+            count[i] += 1
+            count[j] += 1
+    return order[kept]
 
 
 def cache_key(u: np.ndarray, scorer: HeadScore, cfg: NavConfig) -> str:
@@ -100,6 +121,7 @@ def cache_key(u: np.ndarray, scorer: HeadScore, cfg: NavConfig) -> str:
         cfg.window,
         cfg.closure_p,
         cfg.max_closures,
+        *((cfg.closures_per_frame,) if cfg.closures_per_frame else ()),  # old caches stay valid
     )
     key.update(repr(settings).encode())
     return key.hexdigest()[:16]

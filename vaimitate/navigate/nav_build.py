@@ -80,11 +80,9 @@ def check_nav_config(cfg: NavConfig) -> None:
     ):
         if not 0 <= getattr(cfg, key) <= 1:
             raise ConfigError(f"nav.{key} must be a probability in [0, 1], got {getattr(cfg, key)}")
-    if min(cfg.window, cfg.min_gap, cfg.stop_hops, cfg.home) < 0 or cfg.closure_cost <= 0:
-        raise ConfigError(
-            "nav.window, nav.min_gap, nav.stop_hops and nav.home must be >= 0 and "
-            "nav.closure_cost positive"
-        )
+    nonneg = ("window", "min_gap", "stop_hops", "home", "closures_per_frame")
+    if min(getattr(cfg, k) for k in nonneg) < 0 or cfg.closure_cost <= 0:
+        raise ConfigError(f"nav.{', nav.'.join(nonneg)} must be >= 0 and nav.closure_cost positive")
 
 
 def data_folder(checkpoint: Path, cfg: NavConfig) -> Path:
