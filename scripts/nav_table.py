@@ -86,7 +86,11 @@ def main() -> None:
     )
     for prefix, label in groups:
         # -cap100k: the headline runs of the last round, before nav.max_closures=50000
-        for episodes in ("default", "extended", "default-cap100k", "extended-cap100k"):
+        # -cap50k: the last round's, before nav.closures_per_frame=3
+        for episodes in (
+            *("default", "extended", "default-cap50k", "extended-cap50k"),
+            *("default-cap100k", "extended-cap100k"),
+        ):
             seeds = [
                 r
                 for r in rows

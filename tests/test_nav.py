@@ -192,7 +192,9 @@ def test_a_frame_keeps_at_most_its_limit_of_closures_best_first() -> None:
     assert per_frame(order[::-1], pairs, 1, 5).tolist() == [4, 3]  # the order decides
     # the graph's closures with a limit: a subset of those without, none over the limit
     u, segment = _layout()
-    cfg = NavConfig(candidates=3, closure_dist=0.3, min_gap=6, window=2, closure_p=0.8)
+    cfg = NavConfig(
+        candidates=3, closure_dist=0.3, min_gap=6, window=2, closure_p=0.8, closures_per_frame=0
+    )
     free, _ = verified_closures(_scorer(), u, segment, cfg)
     assert np.bincount(free.ravel()).max() == 3  # the revisit: a frame with 3 closures
     for limit in (1, 2):

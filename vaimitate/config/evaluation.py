@@ -42,8 +42,11 @@ class NavConfig:
     """keep at most the best this many closures. On dev (pixel encoder, seed 0, 50 trials)
     25,000, 50,000, 75,000 and 100,000 got 25, 37, 33 and 31 successes at precision 0.995,
     0.990, 0.984 and 0.978: fewer closures cut the room apart, more join look-alikes"""
-    closures_per_frame: int = 0
-    """at most this many closures at one frame, best first, before the cap (0: no limit)"""
+    closures_per_frame: int = 3
+    """at most this many closures at one frame, best first, before the cap (0: no limit).
+    The best-scored closures crowd into distinctive places; spread, the same 50,000 join
+    more of the room. On dev (pixel encoder, 50 trials a seed) 3 got 43, 34, 34 successes
+    for seeds 0, 1, 2 against 37, 36, 29 with no limit (seed 0: 2 got 38, 5 got 37)"""
     closure_cost: float = 20.0
     """path cost of a loop closure (an action costs 1): at 2, 9 of 10 dev trials followed a
     wrong closure (about 7 % of them are wrong)"""
