@@ -21,6 +21,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import yaml
+
 from vaimitate.navigate.trials import wilson
 
 V = [sys.executable, "-m", "vaimitate"]
@@ -32,6 +34,8 @@ ROWS: dict[str, list[str]] = {
     "horizon-40": ["--set", "goal_horizon=40"],
     "lc-sum": ["--set", "consistency_units=sum"],
     "paper": ["--config", "paper"],
+    # the ZSI baseline (no forward model) under today's keys: Table IV's other policy row
+    "zsi": ["--config", "zsi"],
     "lc-sum-aw0.1": ["--set", "consistency_units=sum", "--set", "action_weight=0.1"],
     "none+h40": ["--set", "prev_action=none", "--set", "goal_horizon=40"],
     "mlp-none": ["--set", "policy_net=mlp", "--set", "prev_action=none"],
@@ -78,7 +82,10 @@ def fit_row(name: str, seed: int, args: argparse.Namespace, log: Path) -> Path:
 def eval_row(run_dir: Path, episodes: str, args: argparse.Namespace, log: Path) -> dict:
     out = eval_dir_of(run_dir, episodes)
     if not (out / "summary.json").exists():
-        cmd = [*V, "evaluate", "--agent", "ours", "--checkpoint"]
+        # the policy agent of the run's model (ours, or zsi for the baseline row)
+        fit_cfg = yaml.safe_load((run_dir / "config.yaml").read_text()) or {}
+        agent = (fit_cfg.get("fit") or {}).get("model", "ours")
+        cmd = [*V, "evaluate", "--agent", agent, "--checkpoint"]
         cmd += [str(run_dir / "checkpoints" / "last.ckpt"), "--episodes", episodes]
         cmd += ["--trials", str(args.trials), "--out", str(out), "--videos", "0"]
         run(cmd, log)
