@@ -19,19 +19,22 @@ for the graph (the check on the probe).
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 
 import numpy as np
-from scipy.sparse import csgraph
 
 from vaimitate.config import NavConfig
 from vaimitate.data.frames import load_catalog
 from vaimitate.learn.fit import load_system
 from vaimitate.navigate.diagnosis import pose_error
 from vaimitate.navigate.graph import both_ways, per_frame
-from vaimitate.navigate.memory import TopoMemory, mutual_neighbours
+from vaimitate.navigate.memory import mutual_neighbours
 from vaimitate.navigate.nav_build import node_features
 from vaimitate.navigate.scores import SCORES
+
+sys.path.insert(0, str(Path(__file__).parent))
+from closures import largest_component  # noqa: E402  scripts/probes/closures.py
 
 STATS = {
     "median": lambda s: np.nanmedian(s, axis=1),
@@ -56,12 +59,6 @@ def offset_scores(scorer, u: np.ndarray, segment: np.ndarray, pairs: np.ndarray,
             idx = np.flatnonzero(ok)[lo : lo + 65536]
             out[idx, c] = both_ways(scorer.reach, u[i[idx]], u[j[idx]])
     return out
-
-
-def scc_share(u: np.ndarray, action: np.ndarray, pairs: np.ndarray) -> float:
-    graph = TopoMemory.build(u, action, pairs)
-    _, labels = csgraph.connected_components(graph.cost, directed=True, connection="strong")
-    return float(np.bincount(labels).max() / len(u))
 
 
 def main() -> None:
@@ -116,7 +113,8 @@ def main() -> None:
         cells = []
         for cap in args.caps:
             top = order[:cap][s[order[:cap]] >= 0]
-            cells.append(f"{right[top].mean():8.4f} {scc_share(u, cat.action, pairs[top]):7.3f}")
+            scc = largest_component(u, cat.action, pairs[top])
+            cells.append(f"{right[top].mean():8.4f} {scc:7.3f}")
         valid = int((s[order] >= 0).sum())
         print(f"{name:25s} {valid:8d}  " + "  ".join(cells), flush=True)
 
