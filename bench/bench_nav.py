@@ -25,7 +25,7 @@ from vaimitate.config import NavConfig
 from vaimitate.data.frames import MemoryFrames, load_catalog
 from vaimitate.learn.fit import load_system
 from vaimitate.learn.reach_stage import view_features
-from vaimitate.navigate.graph import verified_closures
+from vaimitate.navigate.graph import per_frame, verified_closures
 from vaimitate.navigate.memory import mutual_neighbours, top_k
 from vaimitate.navigate.nav_build import make_nav_agent, node_features
 from vaimitate.navigate.scores import HeadScore
@@ -50,6 +50,9 @@ def main(argv: list[str] | None = None) -> dict:
     start = time.perf_counter()
     mutual = mutual_neighbours(u, cat.segment, 5, 0.5, min_gap=10)
     bare_build = time.perf_counter() - start
+    start = time.perf_counter()  # the closures_per_frame step alone, on as many candidates
+    per_frame(np.arange(len(mutual)), mutual, max(cfg.closures_per_frame, 1), len(u))
+    spread_s = time.perf_counter() - start
 
     agent = make_nav_agent(system, args.checkpoint, cfg)
     frames = MemoryFrames(cat, args.data / ".cache").array
@@ -70,6 +73,7 @@ def main(argv: list[str] | None = None) -> dict:
         "features_s": round(features_s, 2),
         "graph_build_s": round(ours_build, 2),
         "bare_mutual_build_s": round(bare_build, 2),
+        "per_frame_s": round(spread_s, 3),
         "closures": len(pairs),
         "bare_closures": len(mutual),
         "ratio_build_vs_bare": round(ours_build / max(bare_build, 1e-9), 3),
