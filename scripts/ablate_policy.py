@@ -34,7 +34,8 @@ ROWS: dict[str, list[str]] = {
     "horizon-40": ["--set", "goal_horizon=40"],
     "lc-sum": ["--set", "consistency_units=sum"],
     "paper": ["--config", "paper"],
-    # the ZSI baseline (no forward model) under today's keys: Table IV's other policy row
+    # the ZSI baseline (a conventional forward model, no action-representation module) under
+    # today's keys: Table IV's other policy row
     "zsi": ["--config", "zsi"],
     "lc-sum-aw0.1": ["--set", "consistency_units=sum", "--set", "action_weight=0.1"],
     "none+h40": ["--set", "prev_action=none", "--set", "goal_horizon=40"],
@@ -103,8 +104,11 @@ def successes(r: dict) -> str:
     return f"{r['successes']}/{r['trials']} [{r['ci95'][0]:.2f}, {r['ci95'][1]:.2f}]"
 
 
-def row_cells(name: str, seed: int, args: argparse.Namespace, log: Path) -> tuple[list, list]:
-    """(the table's cells for one fit, its evaluation rows per episode file)."""
+def row_cells(
+    name: str, seed: int, args: argparse.Namespace, log: Path
+) -> tuple[list[str], list[dict], float]:
+    """(the table's cells for one fit, its evaluation rows per episode file, its switch-step
+    accuracy)."""
     run_dir = fit_row(name, seed, args, log)
     s = json.loads((run_dir / "summary.json").read_text())
     m, g = s["metrics"], s["goal_use"]
@@ -114,7 +118,7 @@ def row_cells(name: str, seed: int, args: argparse.Namespace, log: Path) -> tupl
     cells += [f"{by_h[h - 1]:.3f}" if h <= len(by_h) else "–" for h in HORIZONS]
     cells += [f"{m['val/inverse_acc']:.3f}", f"{s['wall_seconds']:.0f}"]
     evals = [eval_row(run_dir, e, args, log) for e in args.episodes]
-    return cells + [successes(r) for r in evals], evals
+    return cells + [successes(r) for r in evals], evals, g["policy_acc_switch"]
 
 
 def main() -> None:
@@ -136,12 +140,12 @@ def main() -> None:
     pooled_head = ["row", "seeds", "switch acc (mean)"] + [f"{e} (pooled)" for e in args.episodes]
     pooled = ["| " + " | ".join(pooled_head) + " |", "|" + "---|" * len(pooled_head)]
     for name in ROWS:  # the asked rows, and every other row already done: the whole table
-        seeds = [s for s in range(10) if s in args.seeds and name in args.rows]
-        seeds = sorted(set(seeds) | {s for s in range(10) if finished(name, s, args.episodes)})
+        asked = set(args.seeds) if name in args.rows else set()
+        seeds = sorted(asked | {s for s in range(10) if finished(name, s, args.episodes)})
         done = []
         for seed in seeds:
-            cells, evals = row_cells(name, seed, args, log)
-            done.append((float(cells[3]), evals))
+            cells, evals, switch = row_cells(name, seed, args, log)
+            done.append((switch, evals))
             lines.append("| " + " | ".join(cells) + " |")
             (out / "table.md").write_text("\n".join(lines) + "\n")
             print(lines[-1], flush=True)

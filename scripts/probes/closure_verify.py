@@ -28,7 +28,7 @@ from vaimitate.config import NavConfig
 from vaimitate.data.frames import load_catalog
 from vaimitate.learn.fit import load_system
 from vaimitate.navigate.diagnosis import pose_error
-from vaimitate.navigate.graph import both_ways, per_frame
+from vaimitate.navigate.graph import both_ways, offset_scores, per_frame
 from vaimitate.navigate.memory import mutual_neighbours
 from vaimitate.navigate.nav_build import node_features
 from vaimitate.navigate.scores import SCORES
@@ -42,23 +42,6 @@ STATS = {
     "min": lambda s: np.nanmin(s, axis=1),
     "q25": lambda s: np.nanquantile(s, 0.25, axis=1),
 }
-
-
-def offset_scores(scorer, u: np.ndarray, segment: np.ndarray, pairs: np.ndarray, w: int):
-    """(C, 2) pairs -> (C, 2w + 1) P(reachable) of (i + o, j + o), NaN where an offset leaves
-    a segment (graph.verify, every offset kept)."""
-    n = len(u)
-    out = np.full((len(pairs), 2 * w + 1), np.nan, np.float32)
-    for c, o in enumerate(range(-w, w + 1)):
-        i, j = pairs[:, 0] + o, pairs[:, 1] + o
-        ok = (i >= 0) & (j >= 0) & (i < n) & (j < n)
-        ok[ok] &= (segment[i[ok]] == segment[pairs[ok, 0]]) & (
-            segment[j[ok]] == segment[pairs[ok, 1]]
-        )
-        for lo in range(0, int(ok.sum()), 65536):
-            idx = np.flatnonzero(ok)[lo : lo + 65536]
-            out[idx, c] = both_ways(scorer.reach, u[i[idx]], u[j[idx]])
-    return out
 
 
 def main() -> None:
@@ -84,7 +67,12 @@ def main() -> None:
     keep = near >= cfg.closure_p  # the graph's step 2 gate
     pairs, near = pairs[keep], near[keep]
     w_max = args.max_window
-    scores = offset_scores(scorer, u, cat.segment, pairs, w_max)
+    scores = np.concatenate(  # in the graph's chunks of 65,536 pairs (graph.verified_closures)
+        [
+            offset_scores(scorer, u, cat.segment, pairs[lo : lo + 65536], w_max)
+            for lo in range(0, len(pairs), 65536)
+        ]
+    )
     m, deg = pose_error(cat.pose[pairs[:, 0]], cat.pose[pairs[:, 1]])
     right = (m <= 0.5) & (deg <= 45)
     print(f"{len(pairs)} past P(same) >= {cfg.closure_p}, {right.mean():.3f} right")

@@ -39,11 +39,11 @@ def both_ways(score, ui: np.ndarray, uj: np.ndarray) -> np.ndarray:
     return 0.5 * (score(ui, uj) + score(uj, ui))
 
 
-def verify(
+def offset_scores(
     scorer: HeadScore, u: np.ndarray, segment: np.ndarray, pairs: np.ndarray, window: int
 ) -> np.ndarray:
-    """(C, 2) pairs -> (C,) median P(reachable) of the aligned pairs (i + o, j + o), o in
-    -window..window, over the offsets where both stay inside their segments (o = 0 always)."""
+    """(C, 2) pairs -> (C, 2 window + 1) P(reachable) of the aligned pairs (i + o, j + o), o in
+    -window..window; NaN where an offset leaves either segment (o = 0 never does)."""
     n = len(u)
     scores = np.full((len(pairs), 2 * window + 1), np.nan, np.float32)
     for c, o in enumerate(range(-window, window + 1)):
@@ -54,7 +54,15 @@ def verify(
         )
         if ok.any():
             scores[ok, c] = both_ways(scorer.reach, u[i[ok]], u[j[ok]])
-    return np.nanmedian(scores, axis=1)
+    return scores
+
+
+def verify(
+    scorer: HeadScore, u: np.ndarray, segment: np.ndarray, pairs: np.ndarray, window: int
+) -> np.ndarray:
+    """(C, 2) pairs -> (C,) median P(reachable) of the aligned pairs (i + o, j + o), o in
+    -window..window, over the offsets where both stay inside their segments (o = 0 always)."""
+    return np.nanmedian(offset_scores(scorer, u, segment, pairs, window), axis=1)
 
 
 def verified_closures(
