@@ -32,6 +32,8 @@ ROWS: dict[str, list[str]] = {
     "prev-none": ["--set", "prev_action=none"],
     "prev-dropout": ["--set", "prev_action=dropout"],
     "horizon-40": ["--set", "goal_horizon=40"],
+    # truncated BPTT: the LSTM state carried across a segment's consecutive windows
+    "carry": ["--set", "policy_state=carry"],
     "lc-sum": ["--set", "consistency_units=sum"],
     "paper": ["--config", "paper"],
     # the ZSI baseline (a conventional forward model, no action-representation module) under

@@ -149,7 +149,9 @@ def test_cli_fit_bad_input(
 
 
 @pytest.mark.slow
-def test_two_process_ddp_fit_on_cpu(tiny_dataset: Path, tmp_path: Path) -> None:
+@pytest.mark.parametrize("state", ["reset", "carry"])
+def test_two_process_ddp_fit_on_cpu(tiny_dataset: Path, tmp_path: Path, state: str) -> None:
+    """carry: each rank runs its own lanes (data/lanes.py), all of the same length."""
     env = {**os.environ, "CUDA_VISIBLE_DEVICES": ""}
     res = subprocess.run(
         [
@@ -167,6 +169,8 @@ def test_two_process_ddp_fit_on_cpu(tiny_dataset: Path, tmp_path: Path) -> None:
             "2",
             "--set",
             "batch_size=2",
+            "--set",
+            f"policy_state={state}",
             "--runs",
             str(tmp_path),
             "--name",

@@ -144,6 +144,8 @@ def test_datamodule_goals_come_from_further_along_the_segment(tiny_dataset: Path
         ("policy_net=gru", "unknown policy_net 'gru' (valid: lstm, mlp)"),
         ("consistency_units=bits", "unknown consistency_units 'bits' (valid: mean, sum)"),
         ("goal_horizon=5", "goal_horizon must be 0 (the window's last frame) or at least window"),
+        ("policy_state=sometimes", "unknown policy_state 'sometimes' (valid: carry, reset)"),
+        ("policy_net=mlp,policy_state=carry", "policy_state=carry needs policy_net=lstm"),
     ],
 )
 def test_bad_policy_settings_are_one_line_errors(
@@ -152,7 +154,7 @@ def test_bad_policy_settings_are_one_line_errors(
     res = runner.invoke(
         app,
         ["fit", "--data", str(tiny_dataset), "--config", "tiny", "--runs", str(tmp_path)]
-        + ["--set", override],
+        + [a for o in override.split(",") for a in ("--set", o)],
     )
     assert res.exit_code == 2, res.output
     assert message in res.output and "Traceback" not in res.output

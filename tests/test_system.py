@@ -48,7 +48,7 @@ class Windows(Dataset):
         return self.batch.obs.shape[0]
 
     def __getitem__(self, i: int) -> Window:
-        return Window(*(x[i] for x in self.batch))
+        return Window(*(x[i] for x in self.batch[:5]), cont=torch.tensor(False))
 
 
 @pytest.mark.parametrize(
@@ -266,7 +266,7 @@ class RankWindows(Dataset):
         return len(self._mine())
 
     def __getitem__(self, i: int) -> Window:
-        return Window(*(x[self._mine()[i]] for x in self.batch))
+        return Window(*(x[self._mine()[i]] for x in self.batch[:5]), cont=torch.tensor(False))
 
 
 @pytest.fixture

@@ -106,6 +106,11 @@ class FitConfig:
     goal_horizon: int = 0
     """training goals: 0 = the window's last frame (the paper); K >= window = a frame h ~ U[T, K]
     steps after the window's first frame, so step t sees a goal h - t away (up to K)"""
+    policy_state: str = "reset"
+    """the policy's LSTM state in training: reset (every window from zeros, T steps at most)
+    or carry (truncated BPTT: batches are lanes of each segment's consecutive windows and the
+    state, detached, carries from a window to the next; data/lanes.py). Validation always
+    resets, so its figures compare across settings"""
     detach_target: bool = False
     """stop gradients through the targets phi(s_t+1) (ICM does not)"""
     stop_pairs: str = "pose"

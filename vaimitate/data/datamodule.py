@@ -27,6 +27,7 @@ from vaimitate.data.frames import (
     available_ram,
     load_catalog,
 )
+from vaimitate.data.lanes import POLICY_STATES, LaneBatches, lanes
 from vaimitate.data.validate import DatasetError
 
 log = logging.getLogger(__name__)
@@ -109,7 +110,8 @@ class WindowDataset(Dataset):
         else:
             g = int(self.goals[i])
             goal = torch.from_numpy(np.ascontiguousarray(self.frames.get(g, g + 1)))  # (1, 42, 42)
-        return Window(obs=obs, action=act, prev_action=prev, goal=goal, pose=pose)
+        # cont: a window alone starts the policy from a zero state (data/lanes.py sets it)
+        return Window(obs, act, prev, goal, pose, cont=torch.tensor(False))
 
 
 class WindowDataModule(L.LightningDataModule):
@@ -126,6 +128,9 @@ class WindowDataModule(L.LightningDataModule):
                 f"goal_horizon must be 0 (the window's last frame) or at least window "
                 f"({cfg.window}), got {cfg.goal_horizon}"
             )
+        if cfg.policy_state not in POLICY_STATES:
+            valid = ", ".join(sorted(POLICY_STATES))
+            raise ValueError(f"unknown policy_state '{cfg.policy_state}' (valid: {valid})")
         if cfg.goal != "last":
             raise ValueError(f"unknown goal '{cfg.goal}' (valid: last)")
         self.folder, self.cfg = Path(folder), cfg
@@ -198,7 +203,29 @@ class WindowDataModule(L.LightningDataModule):
             goals = goal_frames(
                 starts, self.train_spans, self.cfg.window, self.cfg.goal_horizon, rng
             )
+        if self.cfg.policy_state == "carry":
+            return self._lanes(starts, goals, rng)
         return self._loader(starts, shuffle=True, seed=self.cfg.seed * 100_003 + epoch, goals=goals)
+
+    def _lanes(
+        self, starts: np.ndarray, goals: np.ndarray | None, rng: np.random.Generator
+    ) -> DataLoader:
+        """policy_state=carry: this rank's B lanes of the B × world_size (data/lanes.py)."""
+        assert self.frames is not None, "call setup() first"
+        rank, world = 0, 1
+        if self.trainer is not None:
+            rank, world = self.trainer.global_rank, self.trainer.world_size
+        B = self.cfg.batch_size
+        index, cont = lanes(starts, self.cfg.window, B * world, rng)
+        if len(index) == 0:
+            raise DatasetError(
+                f"{self.folder}: {len(starts)} training windows of {self.cfg.window} steps, too "
+                f"few for {B * world} lanes (policy_state=carry: batch_size × devices)"
+            )
+        mine = slice(rank * B, (rank + 1) * B)
+        ds = WindowDataset(self.cat, self.frames, starts, self.cfg.window, goals)
+        batches = LaneBatches(ds, index[:, mine], cont[:, mine])
+        return DataLoader(batches, batch_size=None, num_workers=self.cfg.num_workers)
 
     # Validation keeps the paper's goal (the window's last frame) whatever goal_horizon is, so
     # every config is measured on the same pairs and the by-horizon accuracy is comparable.

@@ -24,6 +24,7 @@ from torchmetrics.classification import MulticlassAccuracy
 
 from vaimitate.config import FitConfig, from_dict, to_dict
 from vaimitate.data.batch import Window
+from vaimitate.data.lanes import POLICY_STATES
 from vaimitate.learn import losses
 from vaimitate.learn.goal_use import GoalUse, window_horizons
 from vaimitate.learn.objective import FORWARD_LOSSES, Terms, weighted_sum
@@ -89,6 +90,8 @@ class StepOutput(NamedTuple):
     """(N, 4), None for the Inverse baseline"""
     forward_dist: Tensor | None
     """(N, 4) ‖f(s_t, e_i) − φ(s_{t+1})‖² for each action i, None for the Inverse baseline"""
+    policy_state: LSTMState | None = None
+    """the policy's LSTM state after the window's last step (policy_state=carry keeps it)"""
 
 
 def _metrics(has_policy: bool) -> nn.ModuleDict:
@@ -127,6 +130,9 @@ class VARSystem(L.LightningModule):
         _check_key("prev_action", cfg.prev_action, PREV_ACTION)
         _check_key("policy_net", cfg.policy_net, POLICIES)
         _check_key("consistency_units", cfg.consistency_units, losses.DISTANCE_UNITS)
+        _check_key("policy_state", cfg.policy_state, set(POLICY_STATES))
+        if cfg.policy_state == "carry" and cfg.policy_net != "lstm":
+            raise ValueError("policy_state=carry needs policy_net=lstm (the mlp has no state)")
         if not 0.0 <= cfg.prev_dropout <= 1.0:
             raise ValueError(f"prev_dropout must be in [0, 1], got {cfg.prev_dropout}")
         self.save_hyperparameters(
@@ -152,6 +158,7 @@ class VARSystem(L.LightningModule):
         self.val_metrics = _metrics(variant.has_policy)
         self._near: list[Tensor] = []
         self._far: list[Tensor] = []
+        self._carry: LSTMState | None = None  # policy_state=carry: the last batch's final state
 
     # ---- the objective ------------------------------------------------------------------------
 
@@ -173,8 +180,10 @@ class VARSystem(L.LightningModule):
             return prev_action.masked_fill(drop, -1)
         return prev_action
 
-    def compute_losses(self, batch: Window) -> StepOutput:
-        """The loss terms of one batch, without logging (the tests call it directly)."""
+    def compute_losses(self, batch: Window, state: LSTMState | None = None) -> StepOutput:
+        """The loss terms of one batch, without logging (the tests call it directly).
+
+        state: the policy's initial LSTM state, (h, c) each (1, B, D), or None for zeros."""
         cfg = self.cfg
         b, t1 = batch.obs.shape[:2]
         t = t1 - 1
@@ -202,7 +211,8 @@ class VARSystem(L.LightningModule):
         parts = FORWARD_LOSSES[cfg.loss](pred, target, negatives, cfg, self.generator)
 
         prev = self._prev_input(batch.prev_action)
-        policy_logits = self.policy(phi[:, :-1], phi_goal, prev)[0].flatten(0, 1)
+        policy_logits, policy_state = self.policy(phi[:, :-1], phi_goal, prev, state)
+        policy_logits = policy_logits.flatten(0, 1)
         trunk_t = trunk[: b * t1].unflatten(0, (b, t1))[:, :-1].flatten(0, 1)  # (B*T, ...)
         soft = self.state_model.head(trunk_t, policy_logits.softmax(-1))  # (B*T, D)
 
@@ -216,12 +226,18 @@ class VARSystem(L.LightningModule):
         named = {name: v for name, (v, _) in terms.items()}
         named.update({f"forward_{name}": v for name, (v, _) in parts.items()})
         dist = losses.squared_distance(preds, target[:, None]).detach()  # (B*T, 4)
-        return StepOutput(loss, named, phi, action, inverse_logits, policy_logits, dist)
+        return StepOutput(
+            loss, named, phi, action, inverse_logits, policy_logits, dist, policy_state
+        )
 
     def _step(self, batch: Window, stage: str) -> Tensor:
         """Shared by train and val: losses, then every term and metric logged as ``stage/name``."""
-        out = self.compute_losses(batch)
         train = stage == "train"
+        carry = train and self.cfg.policy_state == "carry"
+        out = self.compute_losses(batch, self._carried(batch) if carry else None)
+        if carry and out.policy_state is not None:
+            # truncated BPTT: the next window of each lane starts where this one ended
+            self._carry = tuple(x.detach() for x in out.policy_state)
         # Train logs per step (the Trainer's log_every_n_steps thins it), val per epoch, so the
         # logger sees exactly ``train/loss`` and ``val/loss`` (no ``_step``/``_epoch`` suffixes).
         kw: dict[str, Any] = {"on_step": train, "on_epoch": not train, "batch_size": len(batch.obs)}
@@ -258,6 +274,20 @@ class VARSystem(L.LightningModule):
             self._near.append(near)
             self._far.append(far)
         return out.loss
+
+    def _carried(self, batch: Window) -> LSTMState | None:
+        """policy_state=carry: the last batch's final LSTM state, zeroed in the lanes whose
+        window starts a segment (``batch.cont`` False; data/lanes.py), or None (zeros)."""
+        if self._carry is None or batch.cont is None or not bool(batch.cont.any()):
+            return None
+        h, c = self._carry
+        if h.shape[1] != len(batch.cont):  # a different batch size: nothing lines up
+            return None
+        keep = batch.cont.to(h.device, h.dtype)[None, :, None]  # (1, B, 1)
+        return h * keep, c * keep
+
+    def on_train_epoch_start(self) -> None:
+        self._carry: LSTMState | None = None  # lanes are dealt anew every epoch
 
     def training_step(self, batch: Window, batch_idx: int) -> Tensor:
         return self._step(batch, "train")
