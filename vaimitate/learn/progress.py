@@ -40,6 +40,14 @@ THIRD_PARTY_WARNINGS: tuple[tuple[str, type[Warning]], ...] = (
         r"the `DataLoader` to improve performance\.$",
         PossibleUserWarning,
     ),
+    # policy_state=carry's lanes (data/lanes.py) are an IterableDataset of whole batches whose
+    # workers each take their own batches, so its __len__ is exact; Lightning warns of any
+    (
+        r"Your `IterableDataset` has `__len__` defined\. In combination with multi-process data "
+        r"loading \(when num_workers > 1\), `__len__` could be inaccurate if each worker is not "
+        r"configured independently to avoid having duplicate data\.$",
+        UserWarning,
+    ),
 )
 
 CHATTER = ("💡 Tip:", "TPU available:")
