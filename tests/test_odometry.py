@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 import numpy as np
@@ -79,6 +80,29 @@ def test_odometry_labels_see_a_return_and_a_step_to_the_side() -> None:
         for (i, j), b, w in zip(pairs, bins, weight, strict=True)
     }
     assert by_pair.get((0, 24)) == (3, pytest.approx(0.2))
+
+
+def test_beside_negatives_are_the_side_step_and_off_changes_nothing() -> None:
+    action, segment = _loop_segment()
+    odo = segment_odometry(action, segment, 0.1, 15.0)
+    frames = Frames(np.array([[0, len(action) - 1]]), len(action))
+    gaps = ReachConfig(near=2, reach=5, max_gap=10, far_gap=30, far_weight=0.2)
+    beside = dataclasses.replace(gaps, beside=0.2)
+    pairs, bins, weight = reach_pairs(frames, 500, beside, np.random.default_rng(0), odo)
+    tail = pairs[-100:]  # the beside share comes last: 0.2 of 500
+    m, deg = relative(odo, tail)
+    assert ((m >= 0.5) & (m <= 1.5) & (deg <= 45.0 + 1e-6)).all()
+    assert ((tail[:, 1] - tail[:, 0] > 10) & (tail[:, 1] - tail[:, 0] < 30)).all()
+    assert (bins[-100:] == 3).all() and (weight[-100:] == 1.0).all()
+    assert {(24, 42)} & {(int(i), int(j)) for i, j in tail}  # the step to the side is among them
+    # off (the default): the same draws as before the key existed
+    a = reach_pairs(frames, 500, gaps, np.random.default_rng(1), odo)
+    b = reach_pairs(frames, 500, gaps, np.random.default_rng(1))
+    assert all(np.array_equal(x, y) for x, y in zip(a, b, strict=True))
+    with pytest.raises(ValueError, match="odometry"):
+        reach_pairs(frames, 10, beside, np.random.default_rng(0))
+    with pytest.raises(ConfigError, match="reach.beside"):
+        check_reach_config(ReachConfig(beside=0.5))
 
 
 def test_odometry_labels_need_odometry_and_sound_settings() -> None:

@@ -40,6 +40,10 @@ class ReachConfig:
     """labels=odometry: "the same place" is within this distance ..."""
     near_deg: float = 30.0
     """... and this heading difference"""
+    beside: float = 0.0
+    """share of each batch of pairs that are one segment's frames more than max_gap actions
+    apart that odometry (learn/odometry.py) puts 0.5-1.5 m apart with headings within 45°,
+    labelled far (weight 1): views beside each other, never a gap label's negative (0: none)"""
     controller_gap: int = 4
     """the local controller learns the first movement action toward frames 1..this ahead"""
     encoder: str = "pixels"

@@ -66,6 +66,8 @@ def check_reach_config(cfg: ReachConfig) -> None:
         raise ConfigError("reach.encoder_steps must be >= 0 and reach.encoder_batch >= 1")
     if cfg.labels not in LABELS:
         raise ConfigError(f"unknown reach.labels '{cfg.labels}' (valid: {', '.join(LABELS)})")
+    if not 0 <= cfg.beside <= 0.3:
+        raise ConfigError(f"reach.beside must be in [0, 0.3], got {cfg.beside}")
     if cfg.near_m <= 0 or not 0 < cfg.near_deg <= 180:
         raise ConfigError(
             f"reach.near_m must be > 0 and reach.near_deg in (0, 180], got {cfg.near_m}, "
@@ -115,23 +117,54 @@ def reach_pairs(
     rest one segment's pairs further apart. odo: (F, 3) ``segment_odometry`` of every frame,
     needed by ``reach.labels=odometry``."""
     odometry = cfg.labels == "odometry"
-    if odometry and odo is None:
-        raise ValueError("reach.labels=odometry needs the frames' odometry")
+    if (odometry or cfg.beside > 0) and odo is None:
+        raise ValueError("reach.labels=odometry and reach.beside need the frames' odometry")
     pos = frames.ahead(n // 2, 0, cfg.max_gap, rng)
     lo = cfg.max_gap + 1 if odometry else cfg.far_gap
     far_same = frames.ahead(n - n // 2 - n // 3, lo, 4 * cfg.far_gap, rng)
-    across = frames.across(n - len(pos) - len(far_same), rng)
-    pairs = np.concatenate([pos, far_same, across])
-    gap = np.r_[pos[:, 1] - pos[:, 0], np.full(len(far_same) + len(across), FAR)]
+    beside = beside_pairs(frames, odo, int(round(cfg.beside * n)), cfg, rng)
+    across = frames.across(n - len(pos) - len(far_same) - len(beside), rng)
+    pairs = np.concatenate([pos, far_same, across, beside])
+    gap = np.r_[pos[:, 1] - pos[:, 0], np.full(len(far_same) + len(across) + len(beside), FAR)]
     bins = gap_bins(torch.from_numpy(gap), cfg.near, cfg.reach, cfg.max_gap).numpy()
     same_w = 1.0 if odometry else cfg.far_weight  # odometry: a return is seen, not guessed
-    weight = np.r_[np.ones(len(pos)), np.full(len(far_same), same_w), np.ones(len(across))]
+    weight = np.r_[
+        np.ones(len(pos)), np.full(len(far_same), same_w), np.ones(len(across) + len(beside))
+    ]
     if odometry:
         one = len(pos) + len(far_same)  # the pairs of one segment
         m, deg = relative(odo, pairs[:one])
         near = (m <= cfg.near_m + 1e-6) & (deg <= cfg.near_deg + 1e-6)  # 2 turns are 30.0°
         bins[:one] = np.where(near, 0, np.maximum(bins[:one], 1))
     return pairs, bins, weight.astype(np.float32)
+
+
+BESIDE_M = (0.5, 1.5)
+"""reach.beside: the odometric distance of a "beside" negative (0.5 m: the success region)"""
+BESIDE_DEG = 45.0
+"""... and its largest heading difference (the region's): views that look alike"""
+
+
+def beside_pairs(
+    frames: Frames, odo: np.ndarray | None, k: int, cfg: ReachConfig, rng: np.random.Generator
+) -> np.ndarray:
+    """(<= k, 2) pairs of one segment more than max_gap and less than far_gap actions apart
+    that odometry puts 0.5-1.5 m apart with headings within 45°: views beside each other,
+    which the gap labels never show (no pair a few actions apart is side by side) and where
+    the nav stack stops early (README, round 5). Labelled far at weight 1: odometry says they
+    are not the same place."""
+    if k == 0 or odo is None:
+        return np.zeros((0, 2), np.int64)
+    out, found = [], 0
+    for _ in range(8):  # about one in ten candidates is beside (rejection)
+        cand = frames.ahead(16 * k, cfg.max_gap + 1, cfg.far_gap - 1, rng)
+        m, deg = relative(odo, cand)
+        hit = cand[(m >= BESIDE_M[0]) & (m <= BESIDE_M[1]) & (deg <= BESIDE_DEG)]
+        out.append(hit)
+        found += len(hit)
+        if found >= k:
+            break
+    return np.concatenate(out)[:k]
 
 
 def controller_pairs(

@@ -107,7 +107,7 @@ def fit_reach(
     spans = segment_spans(cat)
     train, val = split_segments(len(spans), val_fraction, seed)
     encoder, losses = None, []
-    odo = catalog_odometry(cat) if cfg.labels == "odometry" else None
+    odo = catalog_odometry(cat) if cfg.labels == "odometry" or cfg.beside > 0 else None
     if cfg.encoder == "pixels":
         dim = int(system.cfg.dim)
         encoder, losses = train_encoder(frames, spans[train], cfg, seed, dim, odo)
