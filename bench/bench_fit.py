@@ -1,6 +1,6 @@
 """Training speed: `vaimitate fit` (Lightning + DataModule over real shards) against a bare
 PyTorch loop over in-memory tensors, same model, same batch, same optimiser; and fit with
-torch.compile and with bf16-mixed against fit in fp32 eager.
+torch.compile, with bf16-mixed and with policy_state=carry against fit in fp32 eager.
 
     python bench/bench_fit.py --data data/exploration --batches 200
 
@@ -38,6 +38,7 @@ FIT_PHASES: dict[str, dict[str, Any]] = {
     "ours": {},  # fp32 eager: the README's fit/bare ratio
     "ours_compile": {"compile": True},
     "ours_bf16": {"precision": "bf16-mixed"},
+    "ours_carry": {"policy_state": "carry"},  # lanes (data/lanes.py) and the carried state
 }
 PHASES = ("bare", *FIT_PHASES)
 VAL_METRICS = ("val/loss", "val/inverse_acc", "val/policy_acc")
@@ -108,8 +109,14 @@ def bench_config(path: Path | None, batches: int) -> FitConfig:
     """The fit config (defaults, or a YAML such as configs/fit/tiny.yaml) for one epoch."""
     cfg = load(FitConfig, path)
     log_every = min(cfg.log_every, 10)
+    # no reach stage: it trains after the main fit (its pixel encoder ~20 min) and is not
+    # what this times; with it, every fit phase ran for 20+ minutes
     return dataclasses.replace(
-        cfg, max_epochs=1, limit_train_batches=float(batches), log_every=log_every
+        cfg,
+        max_epochs=1,
+        limit_train_batches=float(batches),
+        log_every=log_every,
+        reach=dataclasses.replace(cfg.reach, enabled=False),
     )
 
 
