@@ -260,7 +260,10 @@ def fit(
     reach stage of the `nav` agent: a pixel encoder (reach.encoder=pixels, the default; or
     reach.encoder=features to read φ), a reachability head and a local controller, on pairs
     labelled by their gap in actions (reach.labels=gaps, the default) or by the robot's
-    integrated actions (reach.labels=odometry) (settings: --set reach.KEY=V)."""
+    integrated actions (reach.labels=odometry) (settings: --set reach.KEY=V). The policy's
+    training choices are keys too: prev_action, goal_horizon, consistency_units,
+    action_weight, and policy_state=carry (the LSTM state carried across a segment's
+    windows)."""
     with clean_errors():
         from vaimitate.learn.fit import fit as run_fit
 
