@@ -13,6 +13,7 @@ from vaimitate.config import FitConfig
 from vaimitate.data.datamodule import WindowDataModule
 from vaimitate.data.lanes import lanes
 from vaimitate.learn.system import VARSystem
+from vaimitate.models.policy import carried_state
 
 from .test_system import random_window
 
@@ -74,14 +75,14 @@ def test_carry_feeds_the_last_state_and_zeroes_a_new_segment() -> None:
     assert first.policy_state is not None and first.policy_state[0].shape == (1, 3, 8)
     system._carry = tuple(x.detach() for x in first.policy_state)
     nxt = batch._replace(cont=torch.tensor([True, False, True]))
-    h, c = system._carried(nxt)
+    h, c = carried_state(system._carry, nxt.cont)
     assert torch.equal(h[:, 1], torch.zeros_like(h[:, 1]))  # a segment's first window: zeros
     assert torch.equal(h[:, 0], first.policy_state[0][:, 0])
     carried = system.compute_losses(nxt, (h, c)).policy_logits.view(3, 4, 4)
     fresh = system.compute_losses(nxt).policy_logits.view(3, 4, 4)
     assert not torch.allclose(carried[0], fresh[0])  # the carried lane sees its past
     assert torch.allclose(carried[1], fresh[1])  # the reset lane does not
-    assert system._carried(batch._replace(cont=torch.zeros(3, dtype=torch.bool))) is None
+    assert carried_state(system._carry, torch.zeros(3, dtype=torch.bool)) is None
 
 
 def test_carry_needs_the_lstm() -> None:

@@ -166,7 +166,7 @@ def held_out(model, frames, odo, rec, fr: Frames, args, seed: int) -> None:
     )
 
 
-def gated_rules(trials, goals_pose, score, y) -> list[tuple]:
+def gated_rules(trials, goals_pose, y) -> list[tuple]:
     """Every rule 'P(same place) >= p within hops' gated by the offset head, scored exactly."""
     cfg = EvalConfig()
     rows = []
@@ -268,7 +268,7 @@ def main() -> None:
         f"... of which {dom.sum()} within {args.max_m} m of the goal: AUC P(same place) "
         f"{auc(ins[dom], gp[dom]):.3f}, offset inside {auc(ins[dom], yy[dom, 4]):.3f}"
     )
-    rows = gated_rules(trials, goals_pose, gp, y)
+    rows = gated_rules(trials, goals_pose, y)
     base = next(r for r in rows if r[2] == "none" and r[4] == 0.4 and r[5] == 10)
     print(f"the agent's rule (P >= 0.4 within 10 hops), ungated: {base[0]} (positive control)")
     rows.sort(key=lambda r: r[:2], reverse=True)

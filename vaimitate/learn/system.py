@@ -44,6 +44,7 @@ from vaimitate.models import (
     InverseModel,
     LSTMState,
     ViewActionNet,
+    carried_state,
     frames_to_float,
     init_weights,
 )
@@ -234,7 +235,7 @@ class VARSystem(L.LightningModule):
         """Shared by train and val: losses, then every term and metric logged as ``stage/name``."""
         train = stage == "train"
         carry = train and self.cfg.policy_state == "carry"
-        out = self.compute_losses(batch, self._carried(batch) if carry else None)
+        out = self.compute_losses(batch, carried_state(self._carry, batch.cont) if carry else None)
         if carry and out.policy_state is not None:
             # truncated BPTT: the next window of each lane starts where this one ended
             self._carry = tuple(x.detach() for x in out.policy_state)
@@ -275,19 +276,8 @@ class VARSystem(L.LightningModule):
             self._far.append(far)
         return out.loss
 
-    def _carried(self, batch: Window) -> LSTMState | None:
-        """policy_state=carry: the last batch's final LSTM state, zeroed in the lanes whose
-        window starts a segment (``batch.cont`` False; data/lanes.py), or None (zeros)."""
-        if self._carry is None or batch.cont is None or not bool(batch.cont.any()):
-            return None
-        h, c = self._carry
-        if h.shape[1] != len(batch.cont):  # a different batch size: nothing lines up
-            return None
-        keep = batch.cont.to(h.device, h.dtype)[None, :, None]  # (1, B, 1)
-        return h * keep, c * keep
-
     def on_train_epoch_start(self) -> None:
-        self._carry: LSTMState | None = None  # lanes are dealt anew every epoch
+        self._carry = None  # lanes are dealt anew every epoch
 
     def training_step(self, batch: Window, batch_idx: int) -> Tensor:
         return self._step(batch, "train")

@@ -15,7 +15,14 @@ None) and ``encode``. Pixels become floats only in ``frames_to_float``.
 """
 
 from vaimitate.models.inverse import InverseModel
-from vaimitate.models.policy import POLICIES, LSTMState, MLPPolicy, Policy, prev_action_one_hot
+from vaimitate.models.policy import (
+    POLICIES,
+    LSTMState,
+    MLPPolicy,
+    Policy,
+    carried_state,
+    prev_action_one_hot,
+)
 from vaimitate.models.state_net import (
     FUSIONS,
     N_ACTIONS,
@@ -39,6 +46,7 @@ __all__ = [
     "GatedFusion",
     "InverseModel",
     "LSTMState",
+    "carried_state",
     "MLPPolicy",
     "POLICIES",
     "Policy",

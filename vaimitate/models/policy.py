@@ -30,6 +30,19 @@ def prev_action_one_hot(prev_action: Tensor) -> Tensor:
     return codes * known[..., None]
 
 
+def carried_state(last: LSTMState | None, cont: Tensor | None) -> LSTMState | None:
+    """policy_state=carry (data/lanes.py): the last batch's final state ``last``, zeroed in the
+    lanes whose window starts a segment (``cont`` (B,) bool False), or None (zeros) when no
+    lane continues or the batch size differs (nothing lines up)."""
+    if last is None or cont is None or not bool(cont.any()):
+        return None
+    h, c = last
+    if h.shape[1] != len(cont):
+        return None
+    keep = cont.to(h.device, h.dtype)[None, :, None]  # (1, B, 1)
+    return h * keep, c * keep
+
+
 class _Stepping(nn.Module):
     """``step``: one evaluation step of a sequence policy's ``forward``."""
 
