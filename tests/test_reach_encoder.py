@@ -1,7 +1,9 @@
-"""reach.encoder=pixels: a pixel encoder trained for the gap bins, read by the whole nav stack."""
+"""reach.encoder=pixels (and rgb): a pixel encoder trained for the gap bins, read by the whole
+nav stack."""
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import shutil
 from pathlib import Path
@@ -12,27 +14,42 @@ import torch
 from typer.testing import CliRunner
 
 from vaimitate.cli import app
-from vaimitate.config import NavConfig, ReachConfig
+from vaimitate.config import (
+    CollectConfig,
+    ConfigError,
+    EnvConfig,
+    EvalConfig,
+    NavConfig,
+    ReachConfig,
+)
+from vaimitate.data.collect import collect
 from vaimitate.data.datamodule import segment_spans
-from vaimitate.data.frames import MemoryFrames, load_catalog
+from vaimitate.data.frames import MemoryFrames, load_catalog, rgb_frames
 from vaimitate.learn.fit import load_system
 from vaimitate.learn.reach import unit_features
-from vaimitate.learn.reach_stage import embed, train_encoder
+from vaimitate.learn.reach_stage import embed, stage_frames, train_encoder
+from vaimitate.navigate.episodes import load_episodes
 from vaimitate.navigate.nav_build import make_nav_agent
+from vaimitate.navigate.trials import run_trial
+from vaimitate.sim.world import world_from_description
 
 runner = CliRunner()
 
 
-def test_the_pixel_encoder_learns_the_gap_bins(tiny_dataset: Path) -> None:
+@pytest.mark.parametrize("kind", ["pixels", "rgb"])
+def test_the_pixel_encoder_learns_the_gap_bins(tiny_dataset: Path, kind: str) -> None:
     cat = load_catalog(tiny_dataset)
-    frames = MemoryFrames(cat, None).array
-    cfg = ReachConfig(hidden=32, encoder_steps=120, encoder_batch=64, encoder_lr=1e-3)
+    frames = stage_frames(cat, None, kind)
+    assert frames.shape[1:] == ((42, 42) if kind == "pixels" else (84, 84, 3))
+    c = {"hidden": 32, "encoder_batch": 64, "encoder_lr": 1e-3, "encoder": kind}
+    cfg = ReachConfig(encoder_steps=120, **c)
     encoder, losses = train_encoder(frames, segment_spans(cat), cfg, seed=0, dim=32)
+    assert encoder.rgb == (kind == "rgb")
     assert len(losses) == 120
     assert np.mean(losses[-20:]) < 0.8 * np.mean(losses[:20]), (losses[:5], losses[-5:])
     e = embed(encoder, frames)
     assert e.shape == (len(frames), 32) and np.allclose(np.linalg.norm(e, axis=1), 1, atol=1e-5)
-    short = ReachConfig(hidden=32, encoder_steps=8, encoder_batch=64, encoder_lr=1e-3)
+    short = ReachConfig(encoder_steps=8, **c)
     one, _ = train_encoder(frames, segment_spans(cat), short, seed=0, dim=32)
     two, _ = train_encoder(frames, segment_spans(cat), short, seed=0, dim=32)
     assert np.array_equal(embed(one, frames), embed(two, frames))  # same seed, same encoder
@@ -73,6 +90,42 @@ def test_the_pixel_reach_stage_feeds_the_nav_stack(
     del blob["reach"]["cfg"]["encoder"]
     torch.save(blob, copy)
     assert load_system(copy).reach_heads.encoder is None
+
+
+def test_the_rgb_stack_sees_the_camera_frames(
+    tiny_checkpoints: dict[str, Path], tiny_dataset: Path, tmp_path: Path
+) -> None:
+    """reach.encoder=rgb: the stage trains on the recorded RGB frames, the nav stack embeds its
+    nodes and its views from them, and a trial in the real room hands the agent RGB views."""
+    run = tmp_path / "run"
+    shutil.copytree(tiny_checkpoints["ours"].parents[1], run)
+    ckpt = run / "checkpoints" / "last.ckpt"
+    args = ["fit", "--data", str(tiny_dataset), "--stage", "reach", "--resume", str(ckpt)]
+    res = runner.invoke(app, [*args, "--config", "tiny", "--set", "reach.encoder=rgb"])
+    assert res.exit_code == 0, res.output
+    assert json.loads((run / "summary.json").read_text())["reach"]["encoder"] == "rgb"
+    system = load_system(ckpt)
+    agent = make_nav_agent(system, ckpt, NavConfig(data=str(tiny_dataset), stop_p=1.0))
+    assert agent.reads_rgb and agent.name == "Ours-C-N+nav(rgb)"
+    rgb = rgb_frames(load_catalog(tiny_dataset), None)
+    for k in (0, 7, len(rgb) - 1):  # a dataset frame seen as a view gets its node's features
+        assert np.allclose(agent._unit(rgb[k]), agent.u[k], atol=1e-5)
+    seen: list[tuple] = []
+    act = agent.act
+    agent.act = lambda obs: seen.append(obs.shape) or act(obs)  # record, then the real act
+    _, eps = load_episodes("default")
+    cfg = EvalConfig(max_steps=3)
+    with world_from_description(system.env) as world:
+        trial = run_trial(world, agent, eps[0], 0, 0, cfg)
+    assert trial.steps == 3 and seen == [(84, 84, 3)] * 3
+
+
+def test_the_rgb_encoder_needs_the_default_camera(tmp_path: Path) -> None:
+    out = tmp_path / "small"
+    env = EnvConfig(camera=dataclasses.replace(EnvConfig().camera, width=64, height=64))
+    collect(out, env, CollectConfig(steps=10, shard_size=10, seed=1), workers=1, warn=print)
+    with pytest.raises(ConfigError, match="reads 84x84 RGB frames; this dataset's are 64x64"):
+        stage_frames(load_catalog(out), None, "rgb")
 
 
 @pytest.mark.parametrize("setting", ["reach.encoder=bogus", "reach.encoder_lr=0"])

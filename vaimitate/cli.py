@@ -257,7 +257,8 @@ def fit(
     ] = "all",
 ) -> None:
     """Train the forward, inverse and policy models on goal-relabelled windows, then the
-    reach stage of the `nav` agent: a pixel encoder (reach.encoder=pixels, the default; or
+    reach stage of the `nav` agent: a pixel encoder (reach.encoder=pixels on the 42x42 grey
+    frames, the default; reach.encoder=rgb on the recorded 84x84 RGB frames; or
     reach.encoder=features to read φ), a reachability head and a local controller, on pairs
     labelled by their gap in actions (reach.labels=gaps, the default) or by the robot's
     integrated actions (reach.labels=odometry) (settings: --set reach.KEY=V). The policy's

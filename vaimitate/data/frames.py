@@ -129,6 +129,23 @@ def load_cache(path: Path, shape: tuple[int, ...]) -> np.ndarray | None:
     return arr if arr.shape == shape and arr.dtype == np.uint8 else None
 
 
+def rgb_frames(cat: Catalog, cache_dir: Path | None) -> np.ndarray:
+    """All frames as recorded, (F, H, W, 3) uint8 (``reach.encoder=rgb``), cached beside the
+    shards like the grey ones and read back memory-mapped (1.5 GB for 70k frames at 84×84)."""
+    with h5py.File(cat.paths[0], "r") as f:
+        side = tuple(int(n) for n in f["rgb"].shape[1:])
+    shape = (int(cat.offsets[-1]), *side)
+    path = cache_dir / f"rgb-{cat.fingerprint[:16]}.npy" if cache_dir else None
+    if path is not None and path.exists():
+        try:
+            arr = np.load(path, mmap_mode="r")
+            if arr.shape == shape and arr.dtype == np.uint8:
+                return arr
+        except (OSError, ValueError, EOFError):
+            pass
+    return _write_cache(cat, path, shape, lambda block: block)
+
+
 def _cached_grey(cat: Catalog, cache_dir: Path | None) -> np.ndarray:
     shape = (int(cat.offsets[-1]), MODEL_SIZE, MODEL_SIZE)
     path = cache_path(cat, cache_dir) if cache_dir else None
@@ -136,6 +153,11 @@ def _cached_grey(cat: Catalog, cache_dir: Path | None) -> np.ndarray:
         arr = load_cache(path, shape)
         if arr is not None:
             return arr
+    return _write_cache(cat, path, shape, to_model_view)
+
+
+def _write_cache(cat: Catalog, path: Path | None, shape: tuple, convert) -> np.ndarray:
+    """Every shard's frames through ``convert`` into one array, saved at ``path``."""
     out = np.empty(shape, dtype=np.uint8)
     for i, p in enumerate(cat.paths):
         with h5py.File(p, "r") as f:
@@ -143,7 +165,7 @@ def _cached_grey(cat: Catalog, cache_dir: Path | None) -> np.ndarray:
             lo = int(cat.offsets[i])
             for j in range(0, rgb.shape[0], 500):  # bounded memory per block
                 block = rgb[j : j + 500]
-                out[lo + j : lo + j + len(block)] = to_model_view(block)
+                out[lo + j : lo + j + len(block)] = convert(block)
     if path is not None:
         try:  # a cache is a convenience: a read-only dataset folder is fine
             path.parent.mkdir(parents=True, exist_ok=True)

@@ -31,10 +31,10 @@ from lightning.pytorch.loggers import CSVLogger
 
 from vaimitate.config import FitConfig, from_dict, to_dict
 from vaimitate.data.datamodule import WindowDataModule, window_starts
-from vaimitate.data.frames import MemoryFrames, load_catalog
+from vaimitate.data.frames import load_catalog
 from vaimitate.learn.progress import progress_callbacks, quiet
 from vaimitate.learn.reach import check_reach_config
-from vaimitate.learn.reach_stage import fit_reach, load_heads, save_heads
+from vaimitate.learn.reach_stage import fit_reach, load_heads, save_heads, stage_frames
 from vaimitate.learn.system import FORWARD_LOSSES, MODELS, VARSystem
 from vaimitate.models import FUSIONS
 
@@ -219,7 +219,7 @@ def reach_stage(checkpoint: Path, data: Path, cfg: FitConfig) -> dict[str, Any]:
     cat = load_catalog(data)
     if system.data_fingerprint and system.data_fingerprint != cat.fingerprint:
         raise FitError(f"checkpoint {checkpoint} was trained on another dataset than {data}")
-    frames = MemoryFrames(cat, Path(data) / ".cache").array
+    frames = stage_frames(cat, Path(data) / ".cache", cfg.reach.encoder)
     heads, report = fit_reach(system, frames, cat, cfg.reach, cfg.seed, cfg.val_fraction)
     save_heads(checkpoint, heads, cfg.reach, report)
     summary_path = checkpoint.resolve().parent.parent / "summary.json"

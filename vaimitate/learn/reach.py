@@ -38,7 +38,7 @@ from vaimitate.models.reach import PairHeads, gap_bins
 
 FAR = -1
 """gap label of a pair that is far (another segment, or far apart in one)"""
-ENCODERS = ("features", "pixels")
+ENCODERS = ("features", "pixels", "rgb")
 """reach.encoder: what the heads read (learn/reach_stage.py)"""
 LABELS = ("gaps", "odometry")
 """reach.labels: how pairs of one segment are labelled (``reach_pairs``)"""

@@ -26,9 +26,9 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 
-from vaimitate.config import ReachConfig, from_dict, to_dict
+from vaimitate.config import ConfigError, ReachConfig, from_dict, to_dict
 from vaimitate.data.datamodule import segment_spans, split_segments
-from vaimitate.data.frames import Catalog
+from vaimitate.data.frames import Catalog, MemoryFrames, rgb_frames
 from vaimitate.learn.odometry import catalog_odometry
 from vaimitate.learn.reach import (
     Frames,
@@ -40,6 +40,9 @@ from vaimitate.learn.reach import (
 )
 from vaimitate.models.reach import PairHeads, PixelEncoder, ReachHead
 
+RGB_SHAPE = (84, 84, 3)
+"""the frames ``reach.encoder=rgb`` reads: the default camera's (config.CameraConfig)"""
+
 
 def train_encoder(
     frames: np.ndarray,
@@ -49,18 +52,20 @@ def train_encoder(
     dim: int,
     odo: np.ndarray | None = None,
 ) -> tuple[PixelEncoder, list[float]]:
-    """frames: (F, 42, 42) uint8; spans: the training segments; odo: (F, 3) the frames'
-    odometry (``reach.labels=odometry``) -> (the trained encoder, its loss at every step)."""
+    """frames: (F, 42, 42) uint8 (or, ``reach.encoder=rgb``, (F, 84, 84, 3)); spans: the
+    training segments; odo: (F, 3) the frames' odometry (``reach.labels=odometry``) -> (the
+    trained encoder, its loss at every step)."""
     rng = np.random.default_rng([seed, 0x91C])
     pool = Frames(spans, len(frames))
     with torch.random.fork_rng(devices=[]):
         torch.manual_seed(seed)
-        encoder, head = PixelEncoder(dim), ReachHead(dim, cfg.hidden)
+        encoder = PixelEncoder(dim, rgb=cfg.encoder == "rgb")
+        head = ReachHead(dim, cfg.hidden)
     opt = torch.optim.Adam([*encoder.parameters(), *head.parameters()], lr=cfg.encoder_lr)
     losses = []
     for _ in range(cfg.encoder_steps):
         pairs, bins, weight = reach_pairs(pool, cfg.encoder_batch, cfg, rng, odo)
-        both = torch.from_numpy(frames[pairs.reshape(-1)])[:, None]  # (2n, 1, 42, 42), one pass
+        both = torch.from_numpy(frames[pairs.reshape(-1)])  # (2n, 42, 42): one pass for both
         e = F.normalize(encoder(both), dim=-1).view(len(pairs), 2, -1)
         w = torch.from_numpy(weight)
         logits = head(e[:, 0], e[:, 1])
@@ -75,16 +80,39 @@ def train_encoder(
 
 @torch.no_grad()
 def embed(encoder: PixelEncoder, frames: np.ndarray, batch: int = 2048) -> np.ndarray:
-    """frames: (F, 42, 42) uint8 -> (F, D) float32 unit embeddings."""
+    """frames: (F, 42, 42) (or (F, 84, 84, 3), an rgb encoder) uint8 -> (F, D) float32 unit
+    embeddings."""
     out = []
     for lo in range(0, len(frames), batch):
-        obs = torch.from_numpy(np.ascontiguousarray(frames[lo : lo + batch]))[:, None]
+        obs = torch.from_numpy(np.array(frames[lo : lo + batch]))  # a copy: memmaps are read-only
         out.append(F.normalize(encoder(obs), dim=-1).numpy())
     return np.concatenate(out) if out else np.zeros((0, 1), np.float32)
 
 
+def reads_rgb(heads: PairHeads | None) -> bool:
+    """Whether the heads' encoder reads the camera's RGB frames (``reach.encoder=rgb``), not
+    the 42×42 grey model views."""
+    return heads is not None and heads.encoder is not None and heads.encoder.rgb
+
+
+def stage_frames(cat: Catalog, cache_dir: Path, encoder: str) -> np.ndarray:
+    """All of ``cat``'s frames as the stage's encoder reads them: (F, 42, 42) grey model views,
+    or (F, 84, 84, 3) RGB for ``reach.encoder=rgb`` (a one-line ConfigError at another size:
+    the rgb encoder's layers are sized for the default camera)."""
+    if encoder != "rgb":
+        return MemoryFrames(cat, cache_dir).array
+    frames = rgb_frames(cat, cache_dir)
+    if frames.shape[1:] != RGB_SHAPE:
+        raise ConfigError(
+            f"reach.encoder=rgb reads {RGB_SHAPE[0]}x{RGB_SHAPE[1]} RGB frames; this dataset's "
+            f"are {frames.shape[2]}x{frames.shape[1]}"
+        )
+    return frames
+
+
 def view_features(system: torch.nn.Module, heads: PairHeads, frames: np.ndarray) -> np.ndarray:
-    """frames: (F, 42, 42) uint8 -> (F, D) the unit features ``heads`` read."""
+    """frames: (F, 42, 42) uint8 (or (F, 84, 84, 3) for an rgb encoder) -> (F, D) the unit
+    features ``heads`` read."""
     if heads.encoder is not None:
         return embed(heads.encoder, frames)
     return unit_features(system, frames)
@@ -108,7 +136,7 @@ def fit_reach(
     train, val = split_segments(len(spans), val_fraction, seed)
     encoder, losses = None, []
     odo = catalog_odometry(cat) if cfg.labels == "odometry" or cfg.beside > 0 else None
-    if cfg.encoder == "pixels":
+    if cfg.encoder in ("pixels", "rgb"):
         dim = int(system.cfg.dim)
         encoder, losses = train_encoder(frames, spans[train], cfg, seed, dim, odo)
         u = torch.from_numpy(embed(encoder, frames))  # (F, D)
@@ -144,6 +172,6 @@ def load_heads(ckpt: dict[str, Any], dim: int) -> tuple[PairHeads, ReachConfig] 
         return None
     # heads saved before reach.encoder existed read φ (the key's default is pixels now)
     cfg = from_dict(ReachConfig, {"encoder": "features", **blob["cfg"]})
-    heads = PairHeads(dim, cfg.hidden, pixels=cfg.encoder == "pixels")
+    heads = PairHeads(dim, cfg.hidden, encoder=cfg.encoder)
     heads.load_state_dict(blob["state_dict"])
     return heads.eval(), cfg

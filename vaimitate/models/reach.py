@@ -10,8 +10,9 @@ Both read a pair (u_i, u_j) of unit features φ/‖φ‖ of two views, i before 
   most a few actions apart: a memoryless short-horizon policy (SPTM's locomotion network,
   ViNG's and GNM's local controller), trained on nothing else.
 
-With ``reach.encoder=pixels`` the heads read the embeddings of their own ``PixelEncoder``, a
-CNN trained on the frames for the gap bins (learn/reach_stage.py), instead of φ.
+With ``reach.encoder=pixels`` (or ``rgb``) the heads read the embeddings of their own
+``PixelEncoder``, a CNN trained on the frames for the gap bins (learn/reach_stage.py), instead
+of φ.
 
 Plain modules: learn/reach.py trains them, navigate/nav_agent.py uses them.
 """
@@ -81,29 +82,40 @@ class LocalController(PairMLP):
 
 
 class PixelEncoder(nn.Module):
-    """(N, 1, 42, 42) uint8 frames -> (N, D): the state-transition network's trunk without the
+    """(N, 42, 42) uint8 model views -> (N, D): the state-transition network's trunk without the
     action input (4 × [conv 3×3 stride 2 + ELU], 32 channels, 42 -> 21 -> 11 -> 6 -> 3), FC
-    288 -> 256 + ELU, FC 256 -> D."""
+    288 -> 256 + ELU, FC 256 -> D.
 
-    def __init__(self, dim: int) -> None:
+    ``rgb``: (N, 84, 84, 3) uint8 camera frames instead (``reach.encoder=rgb``), with one more
+    conv 3×3 stride 2 of 16 channels in front (84 -> 42). Why: the early stops are views 0.5 m
+    beside the goal, and a 42×42 grey view keeps little of the parallax and none of the colour
+    that tell them apart; the stem costs about 1.5× the trunk's multiply-adds."""
+
+    def __init__(self, dim: int, rgb: bool = False) -> None:
         super().__init__()
+        self.rgb = rgb
+        stem: list[nn.Module] = [nn.Conv2d(3, 16, 3, 2, 1), nn.ELU()] if rgb else []
         layers: list[nn.Module] = []
-        for c_in in (1, 32, 32, 32):
+        for c_in in (16 if rgb else 1, 32, 32, 32):
             layers += [nn.Conv2d(c_in, 32, 3, 2, 1), nn.ELU()]
         self.net = nn.Sequential(
-            *layers, nn.Flatten(), nn.Linear(288, 256), nn.ELU(), nn.Linear(256, dim)
+            *stem, *layers, nn.Flatten(), nn.Linear(288, 256), nn.ELU(), nn.Linear(256, dim)
         )
 
     def forward(self, frames: Tensor) -> Tensor:
-        return self.net(frames.float() / 127.5 - 1.0)
+        """frames: (N, 42, 42) or, ``rgb``, (N, 84, 84, 3) uint8 -> (N, D)."""
+        x = frames.permute(0, 3, 1, 2) if self.rgb else frames[:, None]
+        return self.net(x.float() / 127.5 - 1.0)
 
 
 class PairHeads(nn.Module):
     """Both heads (and their pixel encoder, if any), one module saved under the checkpoint's
     ``reach`` key."""
 
-    def __init__(self, dim: int, hidden: int = 256, pixels: bool = False) -> None:
+    def __init__(self, dim: int, hidden: int = 256, encoder: str = "features") -> None:
+        """encoder: features (no encoder: the heads read φ), pixels or rgb (PixelEncoder)."""
         super().__init__()
         self.reach = ReachHead(dim, hidden)
         self.controller = LocalController(dim, hidden)
-        self.encoder = PixelEncoder(dim) if pixels else None
+        pixels = encoder in ("pixels", "rgb")
+        self.encoder = PixelEncoder(dim, rgb=encoder == "rgb") if pixels else None

@@ -34,12 +34,13 @@ import torch
 import torch.nn.functional as F
 
 from vaimitate.config import NOOP, NavConfig
-from vaimitate.learn.reach_stage import embed
+from vaimitate.learn.reach_stage import embed, reads_rgb
 from vaimitate.learn.system import VARSystem
 from vaimitate.navigate.agents import STOP, _tensor, method_name
 from vaimitate.navigate.goal import attach_goal
 from vaimitate.navigate.memory import SAME_PLACE, TopoMemory, top_k
 from vaimitate.navigate.scores import HeadScore
+from vaimitate.sim.camera import to_model_view
 
 FORWARD = 0
 PLAN_HOPS = 300
@@ -67,7 +68,9 @@ class NavAgent:
         self.system, self.scorer, self.memory, self.cfg = system, scorer, graph, cfg
         # the stack on its own pixel encoder reads nothing of the checkpoint's φ: say so
         pixels = scorer.heads.encoder is not None
-        self.name = f"{method_name(system)}+nav{'(pixels)' if pixels else ''}"
+        self.reads_rgb = reads_rgb(scorer.heads)  # the trial loop then hands it RGB views
+        tag = "(rgb)" if self.reads_rgb else "(pixels)" if pixels else ""
+        self.name = f"{method_name(system)}+nav{tag}"
         self.u = graph.feats  # (F, D) unit features of the nodes
         self.phi = phi
         self.trace: list[dict] = []
@@ -156,12 +159,13 @@ class NavAgent:
     # ---- parts ----------------------------------------------------------------------------
 
     def _unit(self, view: np.ndarray) -> np.ndarray:
-        """view: (42, 42) uint8 -> (D,) the unit features the heads read (φ/‖φ‖, or the reach
-        stage's pixel embedding); keeps φ for the inverse controller (only it reads φ on a
-        pixel checkpoint)."""
+        """view: (42, 42) uint8 (or (84, 84, 3), ``reads_rgb``) -> (D,) the unit features the
+        heads read (φ/‖φ‖, or the reach stage's pixel embedding); keeps φ for the inverse
+        controller (only it reads φ on a pixel checkpoint)."""
         pixels = self.scorer.heads.encoder
         if pixels is None or self.cfg.controller == "inverse":
-            self.phi_view = self.system.encode(_tensor(view)).float()  # (1, D)
+            grey = to_model_view(view[None])[0] if self.reads_rgb else view
+            self.phi_view = self.system.encode(_tensor(grey)).float()  # (1, D)
         if pixels is not None:
             return embed(pixels, view[None])[0]
         return F.normalize(self.phi_view, dim=-1)[0].cpu().numpy()

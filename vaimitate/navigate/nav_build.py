@@ -21,7 +21,7 @@ from vaimitate.data.frames import Catalog, MemoryFrames, load_catalog
 from vaimitate.data.validate import DatasetError
 from vaimitate.learn.fit import FitError
 from vaimitate.learn.reach import encode_frames
-from vaimitate.learn.reach_stage import embed
+from vaimitate.learn.reach_stage import embed, reads_rgb, stage_frames
 from vaimitate.learn.system import VARSystem
 from vaimitate.navigate.filter_agent import FilterNavAgent
 from vaimitate.navigate.graph import build_graph
@@ -126,13 +126,15 @@ def node_features(
     key = hashlib.sha256(Path(checkpoint).read_bytes())
     key.update(cat.fingerprint.encode())
     cache, n, tag = folder / ".cache", len(cat.action), key.hexdigest()[:16]
-    frames = functools.cache(lambda: MemoryFrames(cat, cache).array)  # read once, if at all
     encoder = system.reach_heads.encoder
+    rgb = reads_rgb(system.reach_heads)
+    frames = functools.cache(lambda: MemoryFrames(cat, cache).array)  # read once, if at all
+    seen = functools.cache(lambda: stage_frames(cat, cache, "rgb") if rgb else frames())
     phi = None
     if need_phi or encoder is None:
         phi = _cached(cache / f"nav-phi-{tag}.npy", n, lambda: encode_frames(system, frames()))
     if encoder is not None:
-        return phi, _cached(cache / f"nav-emb-{tag}.npy", n, lambda: embed(encoder, frames()))
+        return phi, _cached(cache / f"nav-emb-{tag}.npy", n, lambda: embed(encoder, seen()))
     unit = phi / np.maximum(np.linalg.norm(phi, axis=1, keepdims=True), 1e-12)
     return phi, unit.astype(np.float32)
 

@@ -108,6 +108,11 @@ def jittered_start(
     return ep.start
 
 
+def _model_view(rgb: np.ndarray) -> np.ndarray:
+    """(H, W, 3) uint8 -> (42, 42) the model view."""
+    return to_model_view(rgb[None])[0]
+
+
 def run_trial(
     world: World,
     agent: Agent,
@@ -122,7 +127,10 @@ def run_trial(
     seed = [cfg.seed, index, k]
     rng = np.random.default_rng(seed)
     start = jittered_start(world, ep, cfg, rng)
-    goal_view = to_model_view(world.camera.render(*ep.goal)[None])[0]
+    # an agent whose encoder reads the camera's RGB frames gets them (reach.encoder=rgb);
+    # every other agent sees the 42x42 grey model view
+    view = (lambda rgb: rgb) if getattr(agent, "reads_rgb", False) else _model_view
+    goal_view = view(world.camera.render(*ep.goal))
     world.robot.set_pose(*start)
     agent.reset(goal_view, rng)
     traj = [list(world.pose)]
@@ -133,7 +141,7 @@ def run_trial(
         rgb = world.render()
         if frames is not None:
             frames.append(rgb)
-        a = agent.act(to_model_view(rgb[None])[0])
+        a = agent.act(view(rgb))
         if a == STOP:
             stopped = True
             break
