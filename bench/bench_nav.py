@@ -22,9 +22,9 @@ from pathlib import Path
 import numpy as np
 
 from vaimitate.config import NavConfig
-from vaimitate.data.frames import MemoryFrames, load_catalog
+from vaimitate.data.frames import load_catalog
 from vaimitate.learn.fit import load_system
-from vaimitate.learn.reach_stage import view_features
+from vaimitate.learn.reach_stage import reads_rgb, stage_frames, view_features
 from vaimitate.navigate.graph import per_frame, verified_closures
 from vaimitate.navigate.memory import mutual_neighbours, top_k
 from vaimitate.navigate.nav_build import make_nav_agent, node_features
@@ -55,7 +55,8 @@ def main(argv: list[str] | None = None) -> dict:
     spread_s = time.perf_counter() - start
 
     agent = make_nav_agent(system, args.checkpoint, cfg)
-    frames = MemoryFrames(cat, args.data / ".cache").array
+    kind = "rgb" if reads_rgb(system.reach_heads) else "pixels"  # what the agent's views are
+    frames = stage_frames(cat, args.data / ".cache", kind)
     rng = np.random.default_rng(0)
     agent.reset(frames[int(rng.integers(len(frames)))], rng)
     views = frames[np.arange(args.views) % len(frames)]

@@ -61,16 +61,20 @@ def ncc_shift(a: np.ndarray, b: np.ndarray, shift: int = 6) -> np.ndarray:
     return best
 
 
-def render_run(trials: list[dict], eps: dict, env: dict) -> tuple[list[np.ndarray], dict]:
-    """Per trial (V, 42, 42) uint8 views at its trajectory's poses; per episode its goal view."""
+def render_run(
+    trials: list[dict], eps: dict, env: dict, rgb: bool = False
+) -> tuple[list[np.ndarray], dict]:
+    """Per trial (V, 42, 42) uint8 views at its trajectory's poses (``rgb``: the camera's
+    (V, 84, 84, 3), what a reach.encoder=rgb agent sees); per episode its goal view."""
+    view = (lambda x: x) if rgb else to_model_view
     views, goals = [], {}
     with world_from_description(env) as world:
         for name, ep in eps.items():
-            goals[name] = to_model_view(world.camera.render(*ep.goal)[None])[0]
+            goals[name] = view(world.camera.render(*ep.goal)[None])[0]
         for t in trials:
             n = len(t["diagnosis"]["goal_p"])
             poses = t["trajectory"][:n]
-            views.append(to_model_view(np.stack([world.camera.render(*p) for p in poses])))
+            views.append(view(np.stack([world.camera.render(*p) for p in poses])))
     return views, goals
 
 

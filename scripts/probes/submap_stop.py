@@ -40,7 +40,7 @@ from vaimitate.config import EvalConfig
 from vaimitate.data.frames import load_catalog
 from vaimitate.learn.fit import load_system
 from vaimitate.learn.odometry import catalog_odometry
-from vaimitate.learn.reach_stage import view_features
+from vaimitate.learn.reach_stage import reads_rgb, view_features
 from vaimitate.navigate.diagnosis import pose_error
 from vaimitate.navigate.nav_build import node_features
 from vaimitate.navigate.scores import HeadScore
@@ -114,7 +114,7 @@ def main() -> None:
     _, args.frames_u = node_features(system, args.checkpoint, args.data, cat)
     scorer = HeadScore(system, system.reach_heads)
     eps, goals_pose, trials = nav_run(args.run, args.episodes)
-    views, goal_views = render_run(trials, eps, system.env)
+    views, goal_views = render_run(trials, eps, system.env, reads_rgb(system.reach_heads))
     cfg = EvalConfig()
     rec = cat.pose.astype(np.float64)
     rows: list[dict] = []
