@@ -4,6 +4,9 @@ away whose view shares no landmark with the goal's. Prints YAML for configs/eval
     .venv/bin/python scripts/find_episodes.py --room default --n 4 --seed 0
     # dev.yaml: 10 episodes, none within 0.5 m of a canonical start or goal
     .venv/bin/python scripts/find_episodes.py --n 10 --seed 11 --avoid default
+    # dev2.yaml: 13 more, none within 0.5 m of a canonical or extended start or goal
+    .venv/bin/python scripts/find_episodes.py --n 20 --seed 23 --avoid default --avoid extended \
+        --min-separation 1.0
     # near.yaml: 5-15 actions, the goal may be in view
     .venv/bin/python scripts/find_episodes.py --n 10 --seed 5 --min-path 5 --max-path 15 \
         --overlap allow --distance 0.3 1.2 --facing any

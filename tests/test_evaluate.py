@@ -42,7 +42,9 @@ def test_default_episodes_are_valid(episodes: list[Episode]) -> None:
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize(("name", "least"), [("dev", 8), ("near", 8), ("extended", 16)])
+@pytest.mark.parametrize(
+    ("name", "least"), [("dev", 8), ("dev2", 12), ("near", 8), ("extended", 16)]
+)
 def test_every_episodes_file_passes_its_checks(world: World, name: str, least: int) -> None:
     cfg = file_checks(dataclasses.replace(CFG, episodes=name))
     _, eps = load_episodes(name)
@@ -54,7 +56,8 @@ def test_every_episodes_file_passes_its_checks(world: World, name: str, least: i
         return
     assert cfg.overlap == "forbid" and (cfg.min_path, cfg.max_path) == (20, 40)
     # tuning and reported episodes share no place: no start or goal within 0.5 m of another file's
-    others = ["default"] + (["dev"] if name == "extended" else [])
+    others = {"dev": ["default"], "dev2": ["default", "extended"], "extended": ["default", "dev"]}
+    others = others[name]
     taken = [p for o in others for e in load_episodes(o)[1] for p in (e.start, e.goal)]
     for ep in eps:
         for x, y, _ in (ep.start, ep.goal):
