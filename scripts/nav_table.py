@@ -48,7 +48,7 @@ def main() -> None:
     rows = [
         row(f)
         for f in sorted(root.iterdir())
-        if (f / "trials.json").is_file() and f.name.startswith(("nav-", "px-"))
+        if (f / "trials.json").is_file() and f.name.startswith(("nav-", "px-", "rgb-"))
     ]
     head = [
         "Run",
@@ -80,6 +80,7 @@ def main() -> None:
     print()
     groups = (
         ("px-ours", "Ours-C-N+nav(pixels)"),
+        ("rgb-ours", "Ours-C-N+nav(rgb)"),
         ("nav-ours", "Ours-C-N+nav"),
         ("nav-zsi", "ZSI+nav"),
         ("nav-inverse", "Inverse+nav"),
@@ -87,9 +88,10 @@ def main() -> None:
     for prefix, label in groups:
         # -cap100k: the headline runs of the last round, before nav.max_closures=50000
         # -cap50k: the last round's, before nav.closures_per_frame=3
+        # dev, dev2, near: the tuning files and the stop's sanity file (round 6)
         for episodes in (
             *("default", "extended", "default-cap50k", "extended-cap50k"),
-            *("default-cap100k", "extended-cap100k"),
+            *("default-cap100k", "extended-cap100k", "dev", "dev2", "near"),
         ):
             seeds = [
                 r
