@@ -7,7 +7,9 @@ own pixel encoder) stop inside the success region more often than one stage alon
 The run is a stop-disabled nav run of the first checkpoint. Its views are re-rendered
 (comparators.py), scored against the goal view by each checkpoint's heads (P(same place)),
 and the best rule "score >= p and view_to_goal <= hops" is found for each score and for
-their mean, on the run's own trajectories (stop_rule.py's exact scoring). Positive control:
+their mean and minimum (each checkpoint reads the views as its heads do: grey 42×42, or RGB
+for reach.encoder=rgb; round 6 paired the grey and the RGB stage of one seed), on the run's
+own trajectories (stop_rule.py's exact scoring). Positive control:
 the first checkpoint's re-rendered scores reproduce the trace's (median |dP| printed).
 """
 
@@ -22,7 +24,8 @@ import torch
 
 from vaimitate.config import EvalConfig
 from vaimitate.learn.fit import load_system
-from vaimitate.learn.reach_stage import view_features
+from vaimitate.learn.reach_stage import reads_rgb, view_features
+from vaimitate.sim.camera import to_model_view
 
 sys.path.insert(0, str(Path(__file__).parent))
 from common import nav_run  # noqa: E402
@@ -31,12 +34,14 @@ from stop_rule import auc, inside  # noqa: E402
 
 
 def near_scores(ckpt: Path, views: list[np.ndarray], goal_views: dict, trials: list) -> list:
+    """The views and goal views are RGB; each checkpoint reads them as its heads do."""
     system = load_system(ckpt)
     heads = system.reach_heads
-    ug = {k: view_features(system, heads, g[None])[0] for k, g in goal_views.items()}
+    seen = (lambda x: x) if reads_rgb(heads) else to_model_view
+    ug = {k: view_features(system, heads, seen(g[None]))[0] for k, g in goal_views.items()}
     out = []
     for t, v in zip(trials, views, strict=True):
-        u = view_features(system, heads, v)
+        u = view_features(system, heads, seen(v))
         g = np.repeat(ug[t["episode"]][None], len(u), 0)
         with torch.no_grad():
             p = heads.reach(torch.from_numpy(u), torch.from_numpy(g)).softmax(-1).numpy()
@@ -52,7 +57,7 @@ def main() -> None:
     args = ap.parse_args()
     eps, goals, trials = nav_run(args.run, args.episodes)
     env = load_system(args.checkpoints[0]).env
-    views, goal_views = render_run(trials, eps, env)
+    views, goal_views = render_run(trials, eps, env, rgb=True)
     scores = [near_scores(c, views, goal_views, trials) for c in args.checkpoints]
     err = np.concatenate(
         [
