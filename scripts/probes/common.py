@@ -39,6 +39,16 @@ def nav_run(run: Path, episodes: str) -> tuple[dict[str, Episode], dict[str, np.
     return eps, goals, json.loads((Path(run) / "trials.json").read_text())
 
 
+def in_frame(pose: np.ndarray, origin: np.ndarray) -> np.ndarray:
+    """(N, 3) [x, y, yaw rad] poses -> (N, 3) the same in the frame of ``origin``, (3,) or one
+    per pose (N, 3): x ahead, y left, yaw counter-clockwise (not wrapped)."""
+    d = pose[:, :2] - origin[..., :2]
+    c, s = np.cos(origin[..., 2]), np.sin(origin[..., 2])
+    return np.stack(
+        [c * d[:, 0] + s * d[:, 1], -s * d[:, 0] + c * d[:, 1], pose[:, 2] - origin[..., 2]], 1
+    )
+
+
 def stop_run_parser(doc: str) -> argparse.ArgumentParser:
     """``CHECKPOINT RUN [--episodes dev]``: a checkpoint and its stop-disabled nav run."""
     ap = argparse.ArgumentParser(description=doc.splitlines()[0])

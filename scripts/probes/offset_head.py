@@ -47,9 +47,9 @@ from vaimitate.learn.reach import Frames, _auc
 from vaimitate.navigate.diagnosis import pose_error
 
 sys.path.insert(0, str(Path(__file__).parent))
-from common import nav_run, stop_run_parser  # noqa: E402  scripts/probes/common.py
+from common import in_frame, nav_run, stop_run_parser  # noqa: E402  scripts/probes/common.py
 from comparators import render_run  # noqa: E402  scripts/probes/comparators.py
-from stop_rule import auc, inside  # noqa: E402  scripts/probes/stop_rule.py
+from stop_rule import auc, inside, outcome  # noqa: E402  scripts/probes/stop_rule.py
 
 
 class OffsetNet(nn.Module):
@@ -72,11 +72,7 @@ class OffsetNet(nn.Module):
 def offset_labels(pose: np.ndarray, pairs: np.ndarray) -> np.ndarray:
     """pose: (F, 3) [x, y, yaw]; pairs: (N, 2) (view, goal) -> (N, 4) goal's dx, dy in the
     view's frame, and the heading difference's sin, cos."""
-    a, b = pose[pairs[:, 0]], pose[pairs[:, 1]]
-    d = b[:, :2] - a[:, :2]
-    c, s = np.cos(a[:, 2]), np.sin(a[:, 2])
-    dx, dy = c * d[:, 0] + s * d[:, 1], -s * d[:, 0] + c * d[:, 1]
-    th = b[:, 2] - a[:, 2]
+    dx, dy, th = in_frame(pose[pairs[:, 1]], pose[pairs[:, 0]]).T
     return np.stack([dx, dy, np.sin(th), np.cos(th)], 1).astype(np.float32)
 
 
@@ -185,10 +181,8 @@ def gated_rules(trials, goals_pose, y) -> list[tuple]:
                 hold &= yt[:n, 4] >= g
             elif kind == "dist":
                 hold &= np.hypot(yt[:n, 0], yt[:n, 1]) <= g
-            stop = np.flatnonzero(hold)
-            if len(stop):
-                wins += int(ok[stop[0]])
-                false += int(not ok[stop[0]])
+            w, f = outcome(hold, ok)
+            wins, false = wins + w, false + f
         rows.append((wins, -false, kind, g, p, hops, false))
     return rows
 

@@ -31,6 +31,15 @@ def inside(trial: dict, goal: np.ndarray, cfg: EvalConfig) -> np.ndarray:
     return (m <= cfg.success_m) & (deg <= cfg.success_deg)
 
 
+def outcome(hold: np.ndarray, ok: np.ndarray) -> tuple[int, int]:
+    """(success, false stop) of a trial stopped at its first view where ``hold`` is True:
+    (1, 0) when that view is inside (``ok``), (0, 1) when it is not, (0, 0) if it never stops."""
+    stop = np.flatnonzero(hold[: len(ok)])
+    if not len(stop):
+        return 0, 0
+    return (1, 0) if ok[stop[0]] else (0, 1)
+
+
 def score(trials: list[dict], goals: dict, rule, where: str = "to_goal") -> tuple[int, int]:
     """(successes, false stops) of ``rule(goal_p, to_goal) -> (V,) bool`` with its run length."""
     cfg = EvalConfig()
@@ -42,10 +51,8 @@ def score(trials: list[dict], goals: dict, rule, where: str = "to_goal") -> tupl
             np.asarray(d["goal_p"], float),
             np.array([np.inf if c is None else c for c in d[where]], float),
         )
-        stop = np.flatnonzero(hold[: len(ok)])
-        if len(stop):
-            wins += int(ok[stop[0]])
-            false += int(not ok[stop[0]])
+        w, f = outcome(hold, ok)
+        wins, false = wins + w, false + f
     return wins, false
 
 

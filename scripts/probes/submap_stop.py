@@ -46,23 +46,12 @@ from vaimitate.navigate.nav_build import node_features
 from vaimitate.navigate.scores import HeadScore
 
 sys.path.insert(0, str(Path(__file__).parent))
-from common import nav_run, stop_run_parser  # noqa: E402  scripts/probes/common.py
+from common import in_frame, nav_run, stop_run_parser  # noqa: E402  scripts/probes/common.py
 from comparators import render_run  # noqa: E402  scripts/probes/comparators.py
-from stop_rule import auc, inside  # noqa: E402  scripts/probes/stop_rule.py
+from stop_rule import auc, inside, outcome  # noqa: E402  scripts/probes/stop_rule.py
 
 
-def in_frame(pose: np.ndarray, origin: np.ndarray) -> np.ndarray:
-    """(N, 3) poses -> (N, 3) the same in the frame of ``origin`` (3,) [x, y, yaw rad]."""
-    d = pose[:, :2] - origin[:2]
-    c, s = np.cos(origin[2]), np.sin(origin[2])
-    return np.stack(
-        [c * d[:, 0] + s * d[:, 1], -s * d[:, 0] + c * d[:, 1], pose[:, 2] - origin[2]], 1
-    )
-
-
-def submaps(
-    cat, odo: np.ndarray, nodes: list[int], span: int
-) -> list[tuple[np.ndarray, np.ndarray]]:
+def submaps(cat, odo: np.ndarray, nodes: list[int], span: int) -> list[tuple]:
     """Per goal node: (K,) frames of its segment within ``span`` actions, (K, 3) their
     odometric poses in the node's frame."""
     out = []
@@ -74,27 +63,35 @@ def submaps(
     return out
 
 
-def gate_scores(near, maps, u, ug, args) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def strips(near, maps: list[tuple], frames_u: np.ndarray, ug: np.ndarray, args) -> list[tuple]:
+    """Per submap, once per episode: (K,) its frames, (K,) their distance (m) from the goal's
+    place in it (the pose of the goal view's best-matching frame), and the (K,) masks of the
+    frames inside (``--in-m``, ``--in-deg``) and outside (``--out-m`` to 2 m) that place."""
+    out = []
+    for idx, pose in maps:
+        s_goal = near(frames_u[idx], np.repeat(ug[None], len(idx), 0))
+        m, deg = pose_error(pose, pose[int(np.argmax(s_goal))])
+        out.append((idx, m, (m <= args.in_m) & (deg <= args.in_deg), (m >= args.out_m) & (m <= 2)))
+    return out
+
+
+def gate_scores(near, strips_: list[tuple], frames_u: np.ndarray, u: np.ndarray) -> tuple:
     """The views' (V, D) unit features -> (V,) in, out and the estimated offset (m)."""
     best_in = np.full(len(u), 0.0)
     best_out = np.full(len(u), 0.0)
     est = np.full(len(u), np.inf)
     best_any = np.full(len(u), -1.0)
-    for idx, pose in maps:
-        s_goal = near(args.frames_u[idx], np.repeat(ug[None], len(idx), 0))
-        gpose = pose[int(np.argmax(s_goal))]
-        m, deg = pose_error(pose, gpose)
-        ins = (m <= args.in_m) & (deg <= args.in_deg)
-        outs = (m >= args.out_m) & (m <= 2.0)
-        s = near(np.repeat(u, len(idx), 0), np.tile(args.frames_u[idx], (len(u), 1)))
+    rows = np.arange(len(u))
+    for idx, m, ins, outs in strips_:
+        s = near(np.repeat(u, len(idx), 0), np.tile(frames_u[idx], (len(u), 1)))
         s = s.reshape(len(u), len(idx))
         if ins.any():
             best_in = np.maximum(best_in, s[:, ins].max(1))
         if outs.any():
             best_out = np.maximum(best_out, s[:, outs].max(1))
         top = s.argmax(1)
-        better = s[np.arange(len(u)), top] > best_any
-        best_any = np.where(better, s[np.arange(len(u)), top], best_any)
+        better = s[rows, top] > best_any
+        best_any = np.where(better, s[rows, top], best_any)
         est = np.where(better, m[top], est)
     return best_in, best_out, est
 
@@ -111,22 +108,24 @@ def main() -> None:
     system = load_system(args.checkpoint)
     cat = load_catalog(args.data)
     odo = catalog_odometry(cat)
-    _, args.frames_u = node_features(system, args.checkpoint, args.data, cat)
+    _, frames_u = node_features(system, args.checkpoint, args.data, cat)
     scorer = HeadScore(system, system.reach_heads)
     eps, goals_pose, trials = nav_run(args.run, args.episodes)
     views, goal_views = render_run(trials, eps, system.env, reads_rgb(system.reach_heads))
     cfg = EvalConfig()
     rec = cat.pose.astype(np.float64)
     rows: list[dict] = []
-    maps_of: dict[str, list] = {}
+    strips_of: dict[str, list] = {}
     odo_err = []
     for t, v in zip(trials, views, strict=True):
         name = t["episode"]
-        if name not in maps_of:
+        if name not in strips_of:  # the goal's nodes and strips are the episode's, not a trial's
             nodes = [g["node"] for g in t["diagnosis"]["goal_nodes"]]
-            maps_of[name] = submaps(cat, odo, nodes, args.span)
-            for (idx, pose), g in zip(maps_of[name], nodes, strict=True):
+            maps = submaps(cat, odo, nodes, args.span)
+            for (idx, pose), g in zip(maps, nodes, strict=True):
                 odo_err.append(np.abs(in_frame(rec[idx], rec[g])[:, :2] - pose[:, :2]).max())
+            ug = view_features(system, system.reach_heads, goal_views[name][None])[0]
+            strips_of[name] = strips(scorer.near, maps, frames_u, ug, args)
         d = t["diagnosis"]
         gp = np.asarray(d["goal_p"], float)[: len(v), 0]
         tg = np.array([np.inf if c is None else c for c in d["view_to_goal"]], float)[: len(v)]
@@ -137,8 +136,8 @@ def main() -> None:
         est = np.full(len(v), np.inf)
         if len(sel):
             u = view_features(system, system.reach_heads, v[sel])
-            ug = view_features(system, system.reach_heads, goal_views[name][None])[0]
-            b_in[sel], b_out[sel], est[sel] = gate_scores(scorer.near, maps_of[name], u, ug, args)
+            gated = gate_scores(scorer.near, strips_of[name], frames_u, u)
+            b_in[sel], b_out[sel], est[sel] = gated
         rows.append(dict(t=t, gp=gp, tg=tg, ok=ok, b_in=b_in, b_out=b_out, est=est))
     print(
         f"{len(trials)} trials; submaps' odometry vs recorded poses (positive control): max "
@@ -172,10 +171,8 @@ def main() -> None:
                 hold &= r["b_in"] - r["b_out"] >= margin
             elif kind == "est":
                 hold &= r["est"] <= 0.4 + margin
-            stop = np.flatnonzero(hold)
-            if len(stop):
-                wins += int(r["ok"][stop[0]])
-                false += int(not r["ok"][stop[0]])
+            w, f = outcome(hold, r["ok"])
+            wins, false = wins + w, false + f
         out.append((wins, -false, p, hops, kind, margin, false))
     base = next(o for o in out if o[4] == "none" and o[2] == 0.4 and o[3] == 10)
     print(f"the agent's rule (P >= 0.4 within 10 hops), ungated: {base[0]} (positive control)")

@@ -116,14 +116,15 @@ def cache_path(cat: Catalog, cache_dir: Path) -> Path:
     return cache_dir / f"grey{MODEL_SIZE}-{cat.fingerprint[:16]}.npy"
 
 
-def load_cache(path: Path, shape: tuple[int, ...]) -> np.ndarray | None:
+def load_cache(path: Path, shape: tuple[int, ...], mmap: bool = False) -> np.ndarray | None:
     """The cached array at ``path`` if it is whole and has ``shape`` (uint8), else None.
 
     A truncated or foreign file (a killed writer, a full disk, a hand edit) is not an error:
-    it is rebuilt. np.load raises ValueError or EOFError on a short file.
+    it is rebuilt. np.load raises ValueError or EOFError on a short file. ``mmap``: read
+    back memory-mapped (read-only), for the 1.5 GB RGB cache.
     """
     try:
-        arr = np.load(path)
+        arr = np.load(path, mmap_mode="r" if mmap else None)
     except (OSError, ValueError, EOFError):
         return None
     return arr if arr.shape == shape and arr.dtype == np.uint8 else None
@@ -137,12 +138,9 @@ def rgb_frames(cat: Catalog, cache_dir: Path | None) -> np.ndarray:
     shape = (int(cat.offsets[-1]), *side)
     path = cache_dir / f"rgb-{cat.fingerprint[:16]}.npy" if cache_dir else None
     if path is not None and path.exists():
-        try:
-            arr = np.load(path, mmap_mode="r")
-            if arr.shape == shape and arr.dtype == np.uint8:
-                return arr
-        except (OSError, ValueError, EOFError):
-            pass
+        arr = load_cache(path, shape, mmap=True)
+        if arr is not None:
+            return arr
     return _write_cache(cat, path, shape, lambda block: block)
 
 

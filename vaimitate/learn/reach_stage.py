@@ -38,7 +38,7 @@ from vaimitate.learn.reach import (
     train_heads,
     unit_features,
 )
-from vaimitate.models.reach import PairHeads, PixelEncoder, ReachHead
+from vaimitate.models.reach import PIXEL_ENCODERS, PairHeads, PixelEncoder, ReachHead
 
 RGB_SHAPE = (84, 84, 3)
 """the frames ``reach.encoder=rgb`` reads: the default camera's (config.CameraConfig)"""
@@ -136,7 +136,7 @@ def fit_reach(
     train, val = split_segments(len(spans), val_fraction, seed)
     encoder, losses = None, []
     odo = catalog_odometry(cat) if cfg.labels == "odometry" or cfg.beside > 0 else None
-    if cfg.encoder in ("pixels", "rgb"):
+    if cfg.encoder in PIXEL_ENCODERS:
         dim = int(system.cfg.dim)
         encoder, losses = train_encoder(frames, spans[train], cfg, seed, dim, odo)
         u = torch.from_numpy(embed(encoder, frames))  # (F, D)

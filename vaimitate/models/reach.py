@@ -24,6 +24,9 @@ from torch import Tensor, nn
 
 from vaimitate.models.state_net import N_ACTIONS
 
+PIXEL_ENCODERS = ("pixels", "rgb")
+"""reach.encoder values whose heads read a ``PixelEncoder`` of their own (not φ)"""
+
 N_BINS = 4
 """gap bins: near, reachable, a few more steps, far"""
 
@@ -117,5 +120,5 @@ class PairHeads(nn.Module):
         super().__init__()
         self.reach = ReachHead(dim, hidden)
         self.controller = LocalController(dim, hidden)
-        pixels = encoder in ("pixels", "rgb")
+        pixels = encoder in PIXEL_ENCODERS
         self.encoder = PixelEncoder(dim, rgb=encoder == "rgb") if pixels else None

@@ -24,13 +24,17 @@ STOP = -1
 
 
 class Agent(Protocol):
+    """Views are the (42, 42) uint8 model views, except for an agent whose ``reads_rgb`` is
+    True (the nav stack on ``reach.encoder=rgb``): it gets the camera's (H, W, 3) RGB frames.
+    The attribute is optional; the trial loop (trials.py) reads it with a False default."""
+
     name: str
 
     def reset(self, goal: np.ndarray, rng: np.random.Generator) -> None:
-        """A new trial toward ``goal``: (42, 42) uint8, the goal view."""
+        """A new trial toward ``goal``, the goal view."""
 
     def act(self, obs: np.ndarray) -> int:
-        """obs: (42, 42) uint8, the current view -> an action 0..3 or STOP."""
+        """obs: the current view -> an action 0..3 or STOP."""
 
 
 AFTER_BUMP = ("keep", "forget-prev", "reset")
