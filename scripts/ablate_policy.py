@@ -53,6 +53,15 @@ ROWS: dict[str, list[str]] = {
         *("--set", "prev_action=none", "--set", "goal_horizon=40"),
         *("--set", "consistency_units=sum"),
     ],
+    # a positive control, not the paper: the policy learns the move toward the goal by the
+    # window's odometry (learn/homing.py) instead of the random explorer's action; no L_C (it
+    # would pull the policy back to the recorded action) and no previous-action input (the
+    # recorded a_{t-1} is not the move the agent made)
+    "homing": [*("--set", "policy_target=odometry", "--set", "eta=0", "--set", "prev_action=none")],
+    "mlp-homing": [
+        *("--set", "policy_target=odometry", "--set", "eta=0", "--set", "prev_action=none"),
+        *("--set", "policy_net=mlp"),
+    ],
 }
 HORIZONS = (1, 2, 5, 10, 20)
 

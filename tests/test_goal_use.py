@@ -146,6 +146,8 @@ def test_datamodule_goals_come_from_further_along_the_segment(tiny_dataset: Path
         ("goal_horizon=5", "goal_horizon must be 0 (the window's last frame) or at least window"),
         ("policy_state=sometimes", "unknown policy_state 'sometimes' (valid: carry, reset)"),
         ("policy_net=mlp,policy_state=carry", "policy_state=carry needs policy_net=lstm"),
+        ("policy_target=expert", "unknown policy_target 'expert' (valid: odometry, recorded)"),
+        ("policy_target=odometry,goal_horizon=40", "policy_target=odometry needs goal_horizon=0"),
     ],
 )
 def test_bad_policy_settings_are_one_line_errors(

@@ -3,9 +3,11 @@ the goal's own turned neighbours tell the success region better than the single 
 
     .venv/bin/python scripts/probes/turned_views.py runs/px-ours-s0/checkpoints/last.ckpt \
         results/px-dev5/execute_macro_stop_p_1.0
+    .venv/bin/python scripts/probes/turned_views.py runs/px-ours-s1/checkpoints/last.ckpt \
+        results/px-dev9-s1/stop_p_1.0 --turns -6 -3 3 6 --window 30 --radius 0.05
 
-The proposed next step for the stop (README, the nav results): at a candidate stop the agent
-turns ±15° and ±30° in place, and each turned view is scored against a frame of the dataset
+A proposed next step for the stop (docs/nav-study.md, rounds 3 and 7): at a candidate stop the
+agent turns in place (±15° and ±30° by default; round 7: ±45° and ±90°), and each turned view is scored against a frame of the dataset
 taken at a goal node's position with the same turn. Those frames are found without a pose:
 within a goal node's segment, odometry (learn/odometry.py) says which frames are at the node's
 position with the heading turned by j × 15°. Here the turned views are rendered at the
@@ -40,26 +42,40 @@ from comparators import best_rule  # noqa: E402
 from stop_rule import auc, inside  # noqa: E402
 
 TURNS = (-2, -1, 1, 2)
-"""turns of 15° (left positive) the scan would look at"""
+"""turns of 15° (left positive) the scan looks at by default (round 3's probe; ``--turns``)"""
 
 
-def turned_neighbours(odo: np.ndarray, segment: np.ndarray, node: int, turn_deg: float) -> dict:
-    """{j: frame} of ``node``'s segment within 12 frames at its position, turned j steps."""
+def turned_neighbours(
+    odo: np.ndarray,
+    segment: np.ndarray,
+    node: int,
+    turn_deg: float,
+    turns: tuple[int, ...] = TURNS,
+    window: int = 12,
+    radius_m: float = 1e-3,
+) -> dict:
+    """{j: frame} of ``node``'s segment within ``window`` frames and ``radius_m`` of its
+    position (by odometry), turned j steps (j in ``turns``; headings compared modulo 360°)."""
     out = {}
-    for m in range(max(0, node - 12), min(len(odo), node + 13)):
+    for m in range(max(0, node - window), min(len(odo), node + window + 1)):
         if segment[m] != segment[node] or m == node:
             continue
-        if np.hypot(*(odo[m, :2] - odo[node, :2])) > 1e-3:
+        if np.hypot(*(odo[m, :2] - odo[node, :2])) > radius_m:
             continue
-        j = (odo[m, 2] - odo[node, 2]) / math.radians(turn_deg)
-        if abs(j - round(j)) < 1e-3 and round(j) in TURNS:
+        d = (odo[m, 2] - odo[node, 2] + math.pi) % (2 * math.pi) - math.pi
+        j = d / math.radians(turn_deg)
+        if abs(j - round(j)) < 1e-3 and round(j) in turns:
             out.setdefault(int(round(j)), m)
     return out
 
 
 def main() -> None:
     ap = stop_run_parser(__doc__)
+    ap.add_argument("--turns", type=int, nargs="+", default=list(TURNS), help="15° steps")
+    ap.add_argument("--window", type=int, default=12, help="frames either side of a goal node")
+    ap.add_argument("--radius", type=float, default=1e-3, help="metres from the node (odometry)")
     args = ap.parse_args()
+    turns = tuple(args.turns)
     eps, goals, trials = nav_run(args.run, args.episodes)
     system = load_system(args.checkpoint)
     agent = make_nav_agent(system, args.checkpoint, NavConfig())
@@ -76,7 +92,8 @@ def main() -> None:
             agent.reset(goal, np.random.default_rng(0))
             by_turn: dict[int, list[int]] = {}
             for g in agent.goal_nodes:
-                for j, m in turned_neighbours(odo, cat.segment, g, turn).items():
+                near = turned_neighbours(odo, cat.segment, g, turn, turns, args.window, args.radius)
+                for j, m in near.items():
                     by_turn.setdefault(j, []).append(m)
             targets[name] = (agent.u_goal, by_turn)
             found += len(by_turn)
@@ -104,7 +121,7 @@ def main() -> None:
             ins.append(inside(t, goals[t["episode"]], cfg)[: len(u)])
     print(
         f"positive control: straight vs trace |dP| median {np.median(np.concatenate(err)):.4f}; "
-        f"turned goal frames found for {found} of {4 * len(eps)} (episode, turn) pairs"
+        f"turned goal frames found for {found} of {len(turns) * len(eps)} (episode, turn) pairs"
     )
     flat_in = np.concatenate(ins)
     oracle = sum(int(i.any()) for i in ins)

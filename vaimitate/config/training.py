@@ -112,6 +112,11 @@ class FitConfig:
     goal_horizon: int = 0
     """training goals: 0 = the window's last frame (the paper); K >= window = a frame h ~ U[T, K]
     steps after the window's first frame, so step t sees a goal h - t away (up to K)"""
+    policy_target: str = "recorded"
+    """what the policy's action cross-entropy is trained on: recorded (the explorer's action,
+    the paper's behaviour cloning) or odometry (the first move toward the goal frame by the
+    window's integrated actions, learn/homing.py: a goal-directed label at every step; needs
+    goal_horizon=0; a positive control for the policy, not the paper's method)"""
     policy_state: str = "reset"
     """the policy's LSTM state in training: reset (every window from zeros, T steps at most)
     or carry (truncated BPTT: batches are lanes of each segment's consecutive windows and the

@@ -27,7 +27,9 @@ from vaimitate.data.batch import Window
 from vaimitate.data.lanes import POLICY_STATES
 from vaimitate.learn import losses
 from vaimitate.learn.goal_use import GoalUse, window_horizons
+from vaimitate.learn.homing import POLICY_TARGETS, homing_actions
 from vaimitate.learn.objective import FORWARD_LOSSES, Terms, weighted_sum
+from vaimitate.learn.odometry import env_steps
 from vaimitate.learn.threshold import (
     PAIR_LABELS,
     STOP_RULES,
@@ -134,6 +136,11 @@ class VARSystem(L.LightningModule):
         _check_key("policy_state", cfg.policy_state, set(POLICY_STATES))
         if cfg.policy_state == "carry" and cfg.policy_net != "lstm":
             raise ValueError("policy_state=carry needs policy_net=lstm (the mlp has no state)")
+        _check_key("policy_target", cfg.policy_target, set(POLICY_TARGETS))
+        if cfg.policy_target == "odometry" and cfg.goal_horizon:
+            raise ValueError(
+                "policy_target=odometry needs goal_horizon=0 (the window's actions reach s_T only)"
+            )
         if not 0.0 <= cfg.prev_dropout <= 1.0:
             raise ValueError(f"prev_dropout must be in [0, 1], got {cfg.prev_dropout}")
         self.save_hyperparameters(
@@ -221,7 +228,10 @@ class VARSystem(L.LightningModule):
             "forward": (weighted_sum(parts), cfg.beta),
             "inverse": (inverse, 1.0 - cfg.beta),
             "consistency": (losses.consistency(soft, target, cfg.consistency_units), cfg.eta),
-            "action": (losses.action_ce(policy_logits, action), cfg.action_weight),
+            "action": (
+                losses.action_ce(policy_logits, self._policy_target(batch)),
+                cfg.action_weight,
+            ),
         }
         loss = weighted_sum(terms)
         named = {name: v for name, (v, _) in terms.items()}
@@ -230,6 +240,13 @@ class VARSystem(L.LightningModule):
         return StepOutput(
             loss, named, phi, action, inverse_logits, policy_logits, dist, policy_state
         )
+
+    def _policy_target(self, batch: Window) -> Tensor:
+        """(B*T,) what the policy's cross-entropy learns: the recorded actions, or the homing
+        moves toward the goal (policy_target=odometry, learn/homing.py)."""
+        if self.cfg.policy_target == "odometry":
+            return homing_actions(batch.action, *env_steps(self.env)).flatten()
+        return batch.action.flatten()
 
     def _step(self, batch: Window, stage: str) -> Tensor:
         """Shared by train and val: losses, then every term and metric logged as ``stage/name``."""
@@ -262,6 +279,11 @@ class VARSystem(L.LightningModule):
             horizon = window_horizons(b, t, out.action.device).flatten()
             prev = batch.prev_action.flatten()
             self.goal_use.update(out.policy_logits, out.action, prev, horizon)
+            # how often the policy takes the move toward the goal (learn/homing.py), whatever
+            # it was trained on: copying the previous action does not score here
+            homing = homing_actions(batch.action, *env_steps(self.env)).flatten()
+            hit = (out.policy_logits.detach().argmax(-1) == homing).float().mean()
+            self.log("val/policy_acc_homing", hit, sync_dist=True, **kw)
         if not train:
             near, far = labelled_pairs(
                 self.cfg.stop_pairs,
