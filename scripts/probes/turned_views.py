@@ -7,8 +7,9 @@ the goal's own turned neighbours tell the success region better than the single 
         results/px-dev9-s1/stop_p_1.0 --turns -6 -3 3 6 --window 30 --radius 0.05
 
 A proposed next step for the stop (docs/nav-study.md, rounds 3 and 7): at a candidate stop the
-agent turns in place (±15° and ±30° by default; round 7: ±45° and ±90°), and each turned view is scored against a frame of the dataset
-taken at a goal node's position with the same turn. Those frames are found without a pose:
+agent turns in place (±15° and ±30° by default; round 7: ±45° and ±90°), and each turned
+view is scored against a frame of the dataset taken at a goal node's position with the same
+turn. Those frames are found without a pose:
 within a goal node's segment, odometry (learn/odometry.py) says which frames are at the node's
 position with the heading turned by j × 15°. Here the turned views are rendered at the
 stop-disabled dev run's poses (what the agent would see if it turned there; pose truth only
