@@ -263,8 +263,9 @@ def fit(
     labelled by their gap in actions (reach.labels=gaps, the default) or by the robot's
     integrated actions (reach.labels=odometry) (settings: --set reach.KEY=V). The policy's
     training choices are keys too: prev_action, goal_horizon, consistency_units,
-    action_weight, and policy_state=carry (the LSTM state carried across a segment's
-    windows)."""
+    action_weight, policy_state=carry (the LSTM state carried across a segment's windows)
+    and policy_target=odometry (the policy learns the move toward the goal by the window's
+    integrated actions instead of the explorer's action: a positive control)."""
     with clean_errors():
         from vaimitate.learn.fit import fit as run_fit
 
