@@ -176,6 +176,10 @@ class NavAgent:
             self.u, self.cost, self.memory.label, self.reverse, 0, self.memory.pairs
         )  # this trial's costs, the graph's edges
         self.to_goal = reverse_memory.cost_to(np.asarray(self.goal_nodes))
+        k = self.cfg.stop_nodes
+        # the stop's hop test near the best k goal nodes only (nav.stop_nodes; 0: all of them)
+        few = 0 < k < len(self.goal_nodes)
+        self.to_stop = reverse_memory.cost_to(np.asarray(self.goal_nodes[:k])) if few else None
         self._walker = reverse_memory
 
     def _matches(self, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -292,6 +296,13 @@ class NavAgent:
         same = found[p >= self.cfg.closure_p]
         self.view_cost = float(self.to_goal[same].min()) if len(same) else float("inf")
         cost = self.view_cost if self.cfg.stop_where == "view" else self.to_goal[self.node]
+        if self.to_stop is not None:  # nav.stop_nodes: near one of the best goal nodes
+            to = self.to_stop
+            cost = (
+                (to[same].min() if len(same) else np.inf)
+                if self.cfg.stop_where == "view"
+                else to[self.node]
+            )
         return self.hits >= self.cfg.stop_steps and cost <= self.cfg.stop_hops
 
     def _log(self, plan: list[int]) -> None:

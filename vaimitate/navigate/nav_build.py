@@ -80,7 +80,7 @@ def check_nav_config(cfg: NavConfig) -> None:
     ):
         if not 0 <= getattr(cfg, key) <= 1:
             raise ConfigError(f"nav.{key} must be a probability in [0, 1], got {getattr(cfg, key)}")
-    nonneg = ("window", "min_gap", "stop_hops", "home", "closures_per_frame")
+    nonneg = ("window", "min_gap", "stop_hops", "home", "closures_per_frame", "stop_nodes")
     if min(getattr(cfg, k) for k in nonneg) < 0 or cfg.closure_cost <= 0:
         raise ConfigError(f"nav.{', nav.'.join(nonneg)} must be >= 0 and nav.closure_cost positive")
 
