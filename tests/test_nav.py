@@ -152,6 +152,32 @@ def test_closed_loop_replans_after_a_blocked_edge(
     assert agent.cost.data[edge] != FAILED  # a failed edge is that trial's only
 
 
+def test_the_stop_reads_only_the_best_goal_nodes_when_asked(
+    world: World, tiny_checkpoints: dict[str, Path]
+) -> None:
+    system = load_system(tiny_checkpoints["ours"])
+    view = to_model_view(world.render()[None])[0]
+    every = make_nav_agent(system, tiny_checkpoints["ours"], NavConfig(stop_p=1.0))
+    every.reset(view, np.random.default_rng(0))
+    assert every.to_stop is None and len(every.goal_nodes) > 1
+    one = make_nav_agent(system, tiny_checkpoints["ours"], NavConfig(stop_p=1.0, stop_nodes=1))
+    one.reset(view, np.random.default_rng(0))
+    assert one.goal_nodes == every.goal_nodes  # plans still go to all of them
+    assert np.array_equal(one.to_goal, every.to_goal)
+    best = one._walker.cost_to(np.asarray(one.goal_nodes[:1]))
+    assert np.array_equal(one.to_stop, best)
+    # the other goal nodes are at cost 0 for the plan, not for the stop's hop test
+    other = one.goal_nodes[1]
+    assert one.to_goal[other] == 0 and one.to_stop[other] > 0
+    # a view at another goal node passes the hop test with every node, not with the best one
+    u = every.u[other]
+    for agent in (one, every):
+        agent.hits = 1  # the goal score passed
+        agent._matched, agent._match = u, (np.array([other]), np.array([1.0]))
+    assert every._at_goal(u)
+    assert one._at_goal(u) == (one.to_stop[other] <= one.cfg.stop_hops)
+
+
 def test_cli_nav_agent_end_to_end(tiny_checkpoints: dict[str, Path], tmp_path: Path) -> None:
     summary = json.loads((tiny_checkpoints["ours"].parents[1] / "summary.json").read_text())
     reach = summary["reach"]  # the fit's reach stage ran and was calibrated
@@ -214,6 +240,7 @@ def test_bad_nav_and_reach_settings_are_one_line(
         "nav.goal_nodes=0",
         "nav.stop_p=2",
         "nav.closures_per_frame=-1",
+        "nav.stop_nodes=-1",
     ):
         res = runner.invoke(
             app,
