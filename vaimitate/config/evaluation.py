@@ -82,8 +82,9 @@ class NavConfig:
     """... and the located node is at most this path cost from a goal node"""
     stop_nodes: int = 0
     """... one of the best this many goal nodes (0: any of the ``goal_nodes``; plans still go
-    to all of them). Round 7's ablation: with a single goal node the dev runs stopped early
-    10 times against 26, so the hop test near the other, weaker nodes may let early stops in"""
+    to all of them). Round 7: with a single goal node the dev runs stopped early 10 times
+    against 26; with the stop alone near the best node (1) they passed the goal 27 times
+    against 5, and got 93/150 against 111 (docs/nav-study.md)"""
     replay: int = 5
     """execute=replay: recorded actions replayed before localising again; execute=macro:
     forward moves in a chunk"""
