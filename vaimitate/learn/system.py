@@ -12,7 +12,6 @@ checkpoint carries it.
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from typing import Any, NamedTuple
 
 import lightning as L
@@ -24,57 +23,29 @@ from torchmetrics.classification import MulticlassAccuracy
 
 from vaimitate.config import FitConfig, from_dict, to_dict
 from vaimitate.data.batch import Window
-from vaimitate.data.lanes import POLICY_STATES
 from vaimitate.learn import losses
 from vaimitate.learn.goal_use import GoalUse, window_horizons
-from vaimitate.learn.homing import POLICY_TARGETS, homing_actions
+from vaimitate.learn.homing import homing_actions
 from vaimitate.learn.objective import FORWARD_LOSSES, Terms, weighted_sum
 from vaimitate.learn.odometry import env_steps
 from vaimitate.learn.threshold import (
-    PAIR_LABELS,
     STOP_RULES,
     gather_1d,
     labelled_pairs,
     unit_distance,
 )
+from vaimitate.learn.variants import MODELS, check_fit_config
 from vaimitate.models import (
-    FUSIONS,
     N_ACTIONS,
     POLICIES,
-    ConventionalEncoder,
-    ConventionalForward,
     InverseModel,
     LSTMState,
-    ViewActionNet,
     carried_state,
     frames_to_float,
     init_weights,
 )
 
-
-class Variant(NamedTuple):
-    build: Callable[[FitConfig], nn.Module]
-    """the state model: its trunk, φ and (if any) forward predictions"""
-    has_policy: bool
-    """learns a forward model and the policy (forward, consistency and action terms)"""
-
-
-MODELS: dict[str, Variant] = {
-    "ours": Variant(lambda cfg: ViewActionNet(cfg.fusion, cfg.dim), True),
-    "zsi": Variant(lambda cfg: ConventionalForward(cfg.dim), True),
-    "inverse": Variant(lambda cfg: ConventionalEncoder(cfg.dim), False),
-}
-
 PROG_BAR = {"loss", "forward", "inverse", "action", "inverse_acc", "policy_acc"}
-
-
-PREV_ACTION = {"keep", "dropout", "none"}
-"""the policy's previous-action input (FitConfig.prev_action)"""
-
-
-def _check_key(what: str, key: str, valid: dict[str, Any] | set[str]) -> None:
-    if key not in valid:
-        raise ValueError(f"unknown {what} '{key}' (valid: {', '.join(sorted(valid))})")
 
 
 class StepOutput(NamedTuple):
@@ -125,24 +96,7 @@ class VARSystem(L.LightningModule):
     ) -> None:
         super().__init__()
         cfg = cfg if isinstance(cfg, FitConfig) else from_dict(FitConfig, cfg)
-        _check_key("model", cfg.model, MODELS)
-        _check_key("fusion", cfg.fusion, FUSIONS)
-        _check_key("loss", cfg.loss, FORWARD_LOSSES)
-        _check_key("stop rule", cfg.stop_rule, STOP_RULES)
-        _check_key("stop pairs", cfg.stop_pairs, PAIR_LABELS)
-        _check_key("prev_action", cfg.prev_action, PREV_ACTION)
-        _check_key("policy_net", cfg.policy_net, POLICIES)
-        _check_key("consistency_units", cfg.consistency_units, losses.DISTANCE_UNITS)
-        _check_key("policy_state", cfg.policy_state, set(POLICY_STATES))
-        if cfg.policy_state == "carry" and cfg.policy_net != "lstm":
-            raise ValueError("policy_state=carry needs policy_net=lstm (the mlp has no state)")
-        _check_key("policy_target", cfg.policy_target, set(POLICY_TARGETS))
-        if cfg.policy_target == "odometry" and cfg.goal_horizon:
-            raise ValueError(
-                "policy_target=odometry needs goal_horizon=0 (the window's actions reach s_T only)"
-            )
-        if not 0.0 <= cfg.prev_dropout <= 1.0:
-            raise ValueError(f"prev_dropout must be in [0, 1], got {cfg.prev_dropout}")
+        check_fit_config(cfg)
         self.save_hyperparameters(
             {"cfg": to_dict(cfg), "env": env, "data_fingerprint": data_fingerprint}
         )

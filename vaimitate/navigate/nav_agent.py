@@ -295,14 +295,10 @@ class NavAgent:
         found, p = self._matches(u)
         same = found[p >= self.cfg.closure_p]
         self.view_cost = float(self.to_goal[same].min()) if len(same) else float("inf")
-        cost = self.view_cost if self.cfg.stop_where == "view" else self.to_goal[self.node]
-        if self.to_stop is not None:  # nav.stop_nodes: near one of the best goal nodes
-            to = self.to_stop
-            cost = (
-                (to[same].min() if len(same) else np.inf)
-                if self.cfg.stop_where == "view"
-                else to[self.node]
-            )
+        # nav.stop_nodes: the hop test near the best goal nodes only (the trace keeps view_cost)
+        to = self.to_goal if self.to_stop is None else self.to_stop
+        view = float(to[same].min()) if len(same) else float("inf")
+        cost = view if self.cfg.stop_where == "view" else to[self.node]
         return self.hits >= self.cfg.stop_steps and cost <= self.cfg.stop_hops
 
     def _log(self, plan: list[int]) -> None:
