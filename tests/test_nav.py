@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -113,6 +114,25 @@ def test_goal_attaches_to_several_nodes_and_not_to_a_look_alike() -> None:
     assert set(goals) <= {13, 14, 15, 16, 17}
     single = attach_goal(_scorer(), u, graph, u[15], NavConfig(goal_nodes=1, window=0))
     assert single in ([15], [38])  # one frame, no check: the look-alike ties
+
+
+def test_the_goal_vote_takes_the_place_most_candidates_agree_on() -> None:
+    u, segment = _layout()
+    rng = np.random.default_rng(3)
+    goal = u[15].copy()
+    u[38] = goal  # the look-alike matches the goal view exactly, the true place nearly
+    u[15] = goal + rng.normal(scale=0.02 / np.sqrt(len(goal)), size=len(goal))
+    u[15] /= np.linalg.norm(u[15])
+    action = np.r_[np.zeros(20), -1, np.zeros(20), -1].astype(int)
+    graph = TopoMemory.build(u, action, np.zeros((0, 2), int))
+    graph.segment = segment
+    cfg = NavConfig(goal_nodes=1, goal_candidates=8, window=0)
+    assert attach_goal(_scorer(), u, graph, goal, cfg) == [38]  # the best single match
+    # the true place's frames are a short path apart and vote together; 38 stands alone
+    voted = attach_goal(_scorer(), u, graph, goal, replace(cfg, goal_nodes=3, goal_vote=3.0))
+    assert len(voted) == 3 and set(voted) <= {13, 14, 15, 16, 17}
+    # a radius of 0 is no vote: today's ranking
+    assert attach_goal(_scorer(), u, graph, goal, replace(cfg, goal_vote=0.0)) == [38]
 
 
 def _blocked_pose(world: World) -> tuple[float, float, float]:
@@ -241,6 +261,8 @@ def test_bad_nav_and_reach_settings_are_one_line(
         "nav.stop_p=2",
         "nav.closures_per_frame=-1",
         "nav.stop_nodes=-1",
+        "nav.goal_vote=-1",
+        "nav.goal_vote_k=0",
     ):
         res = runner.invoke(
             app,
@@ -379,3 +401,40 @@ def test_a_blocked_turn_is_not_repeated_in_a_real_room(
     first = agent.act(view)
     assert first == 3 - turn  # the other turn: the blocked one and forward are not tried again
     assert not world.step(first) and world.pose != pose
+
+
+def test_the_plans_offset_composes_the_recorded_moves_and_not_the_closures() -> None:
+    # segment A: 3 forward moves, a left turn, 2 forward (frames 0-6); segment B (7-9) ends at
+    # a frame that is A's frame 0 again (a loop closure 9-0, which moves nothing)
+    action = np.array([0, 0, 0, 2, 0, 0, -1, 0, 0, -1])
+    graph = TopoMemory.build(np.eye(10, dtype=np.float32), action, np.array([[0, 9]]))
+    to_goal = graph.cost_to(np.array([6]))
+    x, y, yaw = graph.offset(0, to_goal, step_m=0.1, turn_deg=90.0)
+    assert np.allclose([x, y, yaw], [0.3, 0.2, np.pi / 2])
+    x, y, yaw = graph.offset(7, to_goal, step_m=0.1, turn_deg=90.0)  # 2 moves, the closure
+    assert np.allclose([x, y, yaw], [0.5, 0.2, np.pi / 2])
+    assert graph.offset(6, to_goal, 0.1, 90.0) == (0.0, 0.0, 0.0)  # at the goal node
+
+
+def test_the_stop_asks_the_plans_offset_when_set(
+    world: World, tiny_checkpoints: dict[str, Path]
+) -> None:
+    system = load_system(tiny_checkpoints["ours"])
+    view = to_model_view(world.render()[None])[0]
+    for limit in (0.0, 0.3):
+        agent = make_nav_agent(system, tiny_checkpoints["ours"], NavConfig(stop_offset_m=limit))
+        agent.reset(view, np.random.default_rng(0))
+        goal = agent.goal_nodes[0]
+        # the view passes the score and the hop test (its one same-place frame is a goal node)
+        u = agent.u[goal]
+        agent.hits, agent._matched, agent._match = 1, u, (np.array([goal]), np.array([1.0]))
+        agent.node = goal  # located at the goal node: the plan's offset is 0
+        assert agent._at_goal(u)
+        # located where the plan to the goal node moves more than 0.3 m
+        offsets = {
+            n: np.hypot(*agent._walker.offset(n, agent.to_goal, agent.step_m, agent.turn_deg)[:2])
+            for n in np.flatnonzero(np.isfinite(agent.to_goal) & (agent.to_goal < 60))[:400]
+        }
+        agent.node = int(max(offsets, key=offsets.get))
+        assert offsets[agent.node] > 0.3
+        assert agent._at_goal(u) == (limit == 0.0)

@@ -52,6 +52,11 @@ class NavConfig:
     wrong closure (about 7 % of them are wrong)"""
     goal_nodes: int = 5
     """the goal is attached to up to this many nodes (1 = the single best frame: the ablation)"""
+    goal_vote: float = 0.0
+    """> 0: the goal's nodes are one place, the one its best ``goal_vote_k`` candidates agree on
+    within this path cost of each other (navigate/goal.py); 0: the best ``goal_nodes``"""
+    goal_vote_k: int = 10
+    """candidates that vote when ``goal_vote`` > 0"""
     goal_candidates: int = 64
     """nearest frames in feature space that are scored as goal nodes"""
     localise: int = 32
@@ -85,6 +90,10 @@ class NavConfig:
     to all of them). Round 7: with a single goal node the dev runs stopped early 10 times
     against 26; with the stop alone near the best node (1) they passed the goal 27 times
     against 5, and got 93/150 against 111 (docs/nav-study.md)"""
+    stop_offset_m: float = 0.0
+    """... and (> 0) the goal node's offset from the located node, composed from the recorded
+    motions along the plan to it (a loop closure moves nothing), is at most this many metres
+    (0: no such test; navigate/memory.py ``TopoMemory.offset``)"""
     replay: int = 5
     """execute=replay: recorded actions replayed before localising again; execute=macro:
     forward moves in a chunk"""

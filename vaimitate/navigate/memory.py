@@ -33,6 +33,9 @@ SAME_PLACE = -1
 """edge label of a loop closure or a no-op: no action to replay"""
 REVERSE_TURN = (1, 2)
 """turn_right and turn_left undo each other"""
+FORWARD_ACTION = 0
+OFFSET_ACTIONS = 400
+"""``offset`` follows a plan this many actions at most (the longest dev path is under 100)"""
 
 
 def mutual_neighbours(
@@ -182,3 +185,23 @@ class TopoMemory:
             if label != SAME_PLACE:
                 steps.append((label, node))
         return steps, visited
+
+    def offset(
+        self, node: int, to_goal: np.ndarray, step_m: float, turn_deg: float
+    ) -> tuple[float, float, float]:
+        """The end of ``walk`` from ``node`` (a goal node) as (x ahead, y left, yaw rad) in the
+        frame of ``node``, composed from the recorded motion of every edge on the way: a forward
+        action moves ``step_m``, a turn turns ``turn_deg`` (action 1 right, 2 left), a no-op or a
+        loop closure does nothing. Exact along one segment; across a closure it is off by the
+        closure's own error (the two frames show the same place, not the same pose)."""
+        _, visited = self.walk(node, to_goal, OFFSET_ACTIONS)
+        x = y = yaw = 0.0
+        turn = np.radians(turn_deg)
+        for a, b in zip(visited[:-1], visited[1:], strict=False):
+            lo, hi = self.cost.indptr[a], self.cost.indptr[a + 1]
+            label = int(self.label[lo + int(np.flatnonzero(self.cost.indices[lo:hi] == b)[0])])
+            if label == FORWARD_ACTION:
+                x, y = x + step_m * np.cos(yaw), y + step_m * np.sin(yaw)
+            elif label in REVERSE_TURN:
+                yaw += turn if label == 2 else -turn
+        return float(x), float(y), float(yaw)

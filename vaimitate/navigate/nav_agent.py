@@ -75,6 +75,9 @@ class NavAgent:
         self.phi = phi
         self.trace: list[dict] = []
         self.cost = graph.cost.copy()
+        env = (system.env or {}).get("config", {})
+        self.step_m = float(env.get("forward_step_m", 0.10))  # the recorded moves' size
+        self.turn_deg = float(env.get("turn_step_deg", 15.0))
         self._setup()
 
     def _setup(self) -> None:
@@ -299,7 +302,12 @@ class NavAgent:
         to = self.to_goal if self.to_stop is None else self.to_stop
         view = float(to[same].min()) if len(same) else float("inf")
         cost = view if self.cfg.stop_where == "view" else to[self.node]
-        return self.hits >= self.cfg.stop_steps and cost <= self.cfg.stop_hops
+        if self.hits < self.cfg.stop_steps or cost > self.cfg.stop_hops:
+            return False
+        if self.cfg.stop_offset_m > 0:  # where the plan says the goal node is, from here
+            x, y, _ = self._walker.offset(self.node, to, self.step_m, self.turn_deg)
+            return bool(np.hypot(x, y) <= self.cfg.stop_offset_m)
+        return True
 
     def _log(self, plan: list[int]) -> None:
         self.trace.append(

@@ -65,6 +65,7 @@ def check_nav_config(cfg: NavConfig) -> None:
         "max_closures",
         "filter_top",
         "vote",
+        "goal_vote_k",
     ):
         if getattr(cfg, key) < 1:
             raise ConfigError(f"nav.{key} must be at least 1, got {getattr(cfg, key)}")
@@ -80,7 +81,16 @@ def check_nav_config(cfg: NavConfig) -> None:
     ):
         if not 0 <= getattr(cfg, key) <= 1:
             raise ConfigError(f"nav.{key} must be a probability in [0, 1], got {getattr(cfg, key)}")
-    nonneg = ("window", "min_gap", "stop_hops", "home", "closures_per_frame", "stop_nodes")
+    nonneg = (
+        "window",
+        "min_gap",
+        "stop_hops",
+        "home",
+        "closures_per_frame",
+        "stop_nodes",
+        "goal_vote",
+        "stop_offset_m",
+    )
     if min(getattr(cfg, k) for k in nonneg) < 0 or cfg.closure_cost <= 0:
         raise ConfigError(f"nav.{', nav.'.join(nonneg)} must be >= 0 and nav.closure_cost positive")
 
