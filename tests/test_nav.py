@@ -414,6 +414,8 @@ def test_the_plans_offset_composes_the_recorded_moves_and_not_the_closures() -> 
     x, y, yaw = graph.offset(7, to_goal, step_m=0.1, turn_deg=90.0)  # 2 moves, the closure
     assert np.allclose([x, y, yaw], [0.5, 0.2, np.pi / 2])
     assert graph.offset(6, to_goal, 0.1, 90.0) == (0.0, 0.0, 0.0)  # at the goal node
+    # frame 8 is on B before the closure: A's frames have no path to it
+    assert graph.offset(0, graph.cost_to(np.array([8])), 0.1, 90.0)[0] == np.inf
 
 
 def test_the_stop_asks_the_plans_offset_when_set(

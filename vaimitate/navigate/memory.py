@@ -193,8 +193,11 @@ class TopoMemory:
         frame of ``node``, composed from the recorded motion of every edge on the way: a forward
         action moves ``step_m``, a turn turns ``turn_deg`` (action 1 right, 2 left), a no-op or a
         loop closure does nothing. Exact along one segment; across a closure it is off by the
-        closure's own error (the two frames show the same place, not the same pose)."""
+        closure's own error (the two frames show the same place, not the same pose). Infinite
+        when the walk ends before a goal node."""
         _, visited = self.walk(node, to_goal, OFFSET_ACTIONS)
+        if to_goal[visited[-1]] != 0:  # no path to a goal node (or longer than the bound)
+            return float("inf"), float("inf"), 0.0
         x = y = yaw = 0.0
         turn = np.radians(turn_deg)
         for a, b in zip(visited[:-1], visited[1:], strict=False):
