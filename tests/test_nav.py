@@ -263,6 +263,8 @@ def test_bad_nav_and_reach_settings_are_one_line(
         "nav.stop_nodes=-1",
         "nav.goal_vote=-1",
         "nav.goal_vote_k=0",
+        "nav.map_home_max=0.2",
+        "nav.map_home_tol=-1",
     ):
         res = runner.invoke(
             app,

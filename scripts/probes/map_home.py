@@ -24,7 +24,6 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import math
 import sys
 from pathlib import Path
 
@@ -36,6 +35,7 @@ from vaimitate.learn.fit import load_system
 from vaimitate.learn.odometry import catalog_odometry
 from vaimitate.navigate import posegraph
 from vaimitate.navigate.diagnosis import pose_error
+from vaimitate.navigate.map_home import FORWARD, goal_place, homing_moves
 from vaimitate.navigate.memory import top_k
 from vaimitate.navigate.nav_build import data_folder, make_nav_agent
 from vaimitate.navigate.trials import wilson
@@ -45,44 +45,14 @@ from vaimitate.sim.world import world_from_description
 sys.path.insert(0, str(Path(__file__).parent))
 from common import nav_run, stop_run_parser  # noqa: E402
 
-FORWARD, RIGHT, LEFT = 0, 1, 2
-MOST = 40
-"""actions a homing may take"""
 
-
-def wrap(a: float) -> float:
-    return (a + math.pi) % (2 * math.pi) - math.pi
-
-
-def home(
-    world, est: np.ndarray, goal: np.ndarray, step_m: float, turn: float, tol: float, align: bool
-) -> int:
-    """Drive the robot from its estimated pose ``est`` to ``goal`` (map frame) by dead
-    reckoning; the actions taken."""
-    x, y, yaw = est
-    taken = 0
-    while taken < MOST:
-        dx, dy = goal[0] - x, goal[1] - y
-        if math.hypot(dx, dy) <= tol:
-            break
-        bearing = wrap(math.atan2(dy, dx) - yaw)
-        if abs(bearing) > turn / 2:
-            a = LEFT if bearing > 0 else RIGHT
-            world.step(a)
-            yaw += turn if a == LEFT else -turn
-        else:
-            taken += 1
-            if world.step(FORWARD):  # blocked: the bumper; stop homing where it is
-                return taken
-            x, y = x + step_m * math.cos(yaw), y + step_m * math.sin(yaw)
-            continue
-        taken += 1
-    while align and taken < MOST and abs(wrap(goal[2] - yaw)) > turn / 2:
-        a = LEFT if wrap(goal[2] - yaw) > 0 else RIGHT
-        world.step(a)
-        yaw += turn if a == LEFT else -turn
-        taken += 1
-    return taken
+def home(world, moves: list[int]) -> int:
+    """Run ``moves`` in the room, ending at a blocked forward move (the bumper); the moves
+    taken."""
+    for k, a in enumerate(moves):
+        if world.step(a) and a == FORWARD:
+            return k + 1
+    return len(moves)
 
 
 def main() -> None:
@@ -114,7 +84,7 @@ def main() -> None:
         catalog_odometry(cat), cat.segment, np.asarray(agent.memory.pairs)
     )
     env = system.env["config"]
-    step_m, turn = float(env["forward_step_m"]), math.radians(float(env["turn_step_deg"]))
+    step_m, turn_deg = float(env["forward_step_m"]), float(env["turn_step_deg"])
     eps, goals_pose, trials = nav_run(args.run, args.episodes)
     ecfg = EvalConfig()
     stopped = [t for t in trials if t["stopped"]]
@@ -131,14 +101,10 @@ def main() -> None:
     with world_from_description(system.env) as world:
         for t in stopped:
             gn = np.array([g["node"] for g in t["diagnosis"]["goal_nodes"]])
-            same = gn[part[gn] == part[gn[0]]]
-            targets = {
-                "best node": mapped[gn[0]],
-                "median": np.r_[np.median(mapped[same, :2], 0), mapped[gn[0], 2]],
-            }
+            targets = {"best node": mapped[gn[0]], "median": goal_place(mapped, part, gn)}
             start = t["trajectory"][-1]
             was = bool(t["success"])
-            for name, g, tol, align, gate, within in variants:
+            for name, g, tol, al, gate, within in variants:
                 world.robot.set_pose(*start)
                 taken = 0
                 if g:
@@ -151,7 +117,8 @@ def main() -> None:
                         localised.append((float(m), float(deg)))
                     dist = np.hypot(*(targets[g][:2] - mapped[node, :2]))
                     if part[node] == part[gn[0]] and gate < dist < within:
-                        taken = home(world, mapped[node], targets[g], step_m, turn, tol, align)
+                        moves = homing_moves(mapped[node], targets[g], step_m, turn_deg, tol, al)
+                        taken = home(world, moves)
                 m, deg = pose_error(np.asarray([world.pose], np.float64), goals_pose[t["episode"]])
                 ok = bool(m[0] <= ecfg.success_m and deg[0] <= ecfg.success_deg)
                 over = t["steps"] + taken > ecfg.max_steps

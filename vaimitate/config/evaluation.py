@@ -94,6 +94,15 @@ class NavConfig:
     """... and (> 0) the goal node's offset from the located node, composed from the recorded
     motions along the plan to it (a loop closure moves nothing), is at most this many metres
     (0: no such test; navigate/memory.py ``TopoMemory.offset``)"""
+    map_home_max: float = 1.0
+    """where the stop fires, home on the exploration's metric map (navigate/map_home.py) when
+    it puts the goal closer than this many metres (0: stop at once, as before round 8) ...
+    Chosen in round 8: dev 111 -> 119 of 150 (in-sample), then dev2 101 -> 112 of 156
+    (pre-registered, out of sample; scripts/probes/map_home.py, docs/nav-study.md)"""
+    map_home_min: float = 0.35
+    """... and farther than this (nearer, the robot is probably inside the region already) ..."""
+    map_home_tol: float = 0.2
+    """... driving to within this of the goal's map position, then turning to its heading"""
     replay: int = 5
     """execute=replay: recorded actions replayed before localising again; execute=macro:
     forward moves in a chunk"""

@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from vaimitate.navigate.agents import STOP
 from vaimitate.navigate.belief import MOVES, BeliefFilter, first_actions
 from vaimitate.navigate.nav_agent import FORWARD, NavAgent
 
@@ -53,6 +52,8 @@ class FilterNavAgent(NavAgent):
 
     def act(self, obs: np.ndarray) -> int:
         u = self._unit(obs)
+        if self.homing is not None:  # stopped: homing on the map, then STOP
+            return self._home_step(u)
         if self.last is not None:
             self.filter.predict(self.last, moved=not self.bump, routed=self.routed)
         if self.bump:
@@ -64,7 +65,7 @@ class FilterNavAgent(NavAgent):
         self._goal_score(u)
         if self._at_goal(u):
             self._log([])
-            return STOP
+            return self._stop(u)
         self._log(self.plan)
         action = self._vote(nodes, weight)
         self.bump, self.last = False, action

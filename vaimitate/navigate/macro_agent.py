@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from vaimitate.navigate.agents import STOP
 from vaimitate.navigate.macros import net_turn
 from vaimitate.navigate.nav_agent import FORWARD, NavAgent, mean_probs
 
@@ -42,6 +41,8 @@ class MacroNavAgent(NavAgent):
 
     def act(self, obs: np.ndarray) -> int:
         u = self._unit(obs)
+        if self.homing is not None:
+            return self._home_step(u)
         if self.bump:
             self._fail_blocked(u)
             self.queue = []
@@ -55,7 +56,7 @@ class MacroNavAgent(NavAgent):
             self.advanced, self.expect = bool(self.queue), self.at + end
         if self._at_goal(u):
             self._log([])
-            return STOP
+            return self._stop(u)
         self._log(self.path[: self.cfg.track + 1])
         if self.cfg.home > 0 and self.to_goal[self.node] <= self.cfg.home:
             action, self.moving = self._home(u), None

@@ -38,6 +38,7 @@ from vaimitate.learn.reach_stage import embed, reads_rgb
 from vaimitate.learn.system import VARSystem
 from vaimitate.navigate.agents import STOP, _tensor, method_name
 from vaimitate.navigate.goal import attach_goal
+from vaimitate.navigate.map_home import goal_place, homing_moves
 from vaimitate.navigate.memory import SAME_PLACE, TopoMemory, top_k
 from vaimitate.navigate.scores import HeadScore
 from vaimitate.sim.camera import to_model_view
@@ -78,6 +79,9 @@ class NavAgent:
         env = (system.env or {}).get("config", {})
         self.step_m = float(env.get("forward_step_m", 0.10))  # the recorded moves' size
         self.turn_deg = float(env.get("turn_step_deg", 15.0))
+        # the exploration's metric map (nav.map_home_max > 0; make_nav_agent sets them)
+        self.map_pose: np.ndarray | None = None  # (F, 3)
+        self.map_part: np.ndarray | None = None  # (F,) its connected sets
         self._setup()
 
     def _setup(self) -> None:
@@ -101,6 +105,8 @@ class NavAgent:
         self.goal_p = (0.0, 0.0)  # P(same place), P(reachable) of the last view and the goal
         self.view_cost = float("inf")  # the cheapest path cost from the view's same-place nodes
         self._matched: np.ndarray | None = None  # the view ``_match`` was searched for
+        self.homing: list[int] | None = None  # the moves left homing on the map, once stopped
+        self.home_move = -1  # the last of them taken
 
     def bumped(self) -> None:
         """The last move was blocked (called by the trial loop)."""
@@ -115,6 +121,8 @@ class NavAgent:
 
     def act(self, obs: np.ndarray) -> int:
         u = self._unit(obs)
+        if self.homing is not None:
+            return self._home_step(u)
         replan = self.bump or not self.plan
         if self.bump and self.plan:
             self._fail_first_forward(self.plan[self.at :])
@@ -122,7 +130,7 @@ class NavAgent:
         self._goal_score(u)
         if self._at_goal(u):
             self._log([])
-            return STOP
+            return self._stop(u)
         self._log(self.path[: self.cfg.track + 1])
         action = self._choose(u)
         if self.bump and action == FORWARD:  # pushing on would be blocked again
@@ -158,6 +166,46 @@ class NavAgent:
         # waypoint: one target a few turns ahead is a coin flip between left and right (dev
         # episode A oscillated), the path's nodes together agree
         return int(np.argmax(mean_probs(logits)))
+
+    # ---- the stop: at once, or after homing on the map ---------------------------------
+
+    def _stop(self, u: np.ndarray) -> int:
+        """The stop rule passed at view u: STOP, or the first move home on the map."""
+        self.homing = self._homing(u)
+        self.bump = False
+        return self._next_home()
+
+    def _homing(self, u: np.ndarray) -> list[int]:
+        """navigate/map_home.py: the moves from the view's best node to the goal's map pose,
+        or none (no map, the goal on another part of it, or not within the set distances)."""
+        if self.map_pose is None or self.map_part is None:
+            return []
+        found, p = self._matches(u)
+        node = int(found[int(np.argmax(p))])
+        if self.map_part[node] != self.map_part[self.goal_nodes[0]]:
+            return []
+        goal = goal_place(self.map_pose, self.map_part, self.goal_nodes)
+        dist = float(np.hypot(*(goal[:2] - self.map_pose[node, :2])))
+        if not self.cfg.map_home_min < dist < self.cfg.map_home_max:
+            return []
+        est = self.map_pose[node]
+        return homing_moves(est, goal, self.step_m, self.turn_deg, self.cfg.map_home_tol)
+
+    def _home_step(self, u: np.ndarray) -> int:
+        """A view while homing: the next move, or STOP when none is left or a forward move
+        was just blocked (the view is scored for the trace)."""
+        if self.bump and self.home_move == FORWARD:
+            self.homing = []
+        self.bump = False
+        self._goal_score(u)
+        self._log([])
+        return self._next_home()
+
+    def _next_home(self) -> int:
+        if not self.homing:
+            return STOP
+        self.home_move = self.homing.pop(0)
+        return self.home_move
 
     # ---- parts ----------------------------------------------------------------------------
 

@@ -20,9 +20,11 @@ from vaimitate.config import ConfigError, NavConfig
 from vaimitate.data.frames import Catalog, MemoryFrames, load_catalog
 from vaimitate.data.validate import DatasetError
 from vaimitate.learn.fit import FitError
+from vaimitate.learn.odometry import catalog_odometry
 from vaimitate.learn.reach import encode_frames
 from vaimitate.learn.reach_stage import embed, reads_rgb, stage_frames
 from vaimitate.learn.system import VARSystem
+from vaimitate.navigate import posegraph
 from vaimitate.navigate.filter_agent import FilterNavAgent
 from vaimitate.navigate.graph import build_graph
 from vaimitate.navigate.macro_agent import MacroNavAgent
@@ -90,9 +92,17 @@ def check_nav_config(cfg: NavConfig) -> None:
         "stop_nodes",
         "goal_vote",
         "stop_offset_m",
+        "map_home_max",
+        "map_home_min",
+        "map_home_tol",
     )
     if min(getattr(cfg, k) for k in nonneg) < 0 or cfg.closure_cost <= 0:
         raise ConfigError(f"nav.{', nav.'.join(nonneg)} must be >= 0 and nav.closure_cost positive")
+    if 0 < cfg.map_home_max <= cfg.map_home_min:
+        raise ConfigError(
+            f"nav.map_home_max ({cfg.map_home_max}) must be above nav.map_home_min "
+            f"({cfg.map_home_min}), or 0 (no homing)"
+        )
 
 
 def data_folder(checkpoint: Path, cfg: NavConfig) -> Path:
@@ -166,6 +176,12 @@ def make_nav_agent(system: VARSystem, checkpoint: Path, cfg: NavConfig) -> NavAg
     scorer = SCORES[cfg.score](system, heads)
     graph = build_graph(scorer, u, cat, folder, cfg)
     if cfg.localiser == "filter":
-        return FilterNavAgent(system, scorer, graph, cfg, phi)
-    kind = MacroNavAgent if cfg.execute == "macro" else NavAgent
-    return kind(system, scorer, graph, cfg, phi)
+        agent = FilterNavAgent(system, scorer, graph, cfg, phi)
+    else:
+        kind = MacroNavAgent if cfg.execute == "macro" else NavAgent
+        agent = kind(system, scorer, graph, cfg, phi)
+    if cfg.map_home_max > 0:  # the metric map, from the recorded actions and the closures
+        agent.map_pose, agent.map_part, _ = posegraph.solve(
+            catalog_odometry(cat), cat.segment, graph.pairs
+        )
+    return agent

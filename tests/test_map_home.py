@@ -1,0 +1,71 @@
+"""Homing on the metric map where the stop fires (navigate/map_home.py, the nav agent's
+``map_home_*``): the moves, the goal's place, and the agent running them in the real room."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from vaimitate.config import NavConfig
+from vaimitate.learn.fit import load_system
+from vaimitate.navigate.agents import STOP
+from vaimitate.navigate.map_home import FORWARD, LEFT, RIGHT, goal_place, homing_moves
+from vaimitate.navigate.nav_build import make_nav_agent
+from vaimitate.sim.camera import to_model_view
+from vaimitate.sim.world import World
+
+
+def test_homing_drives_to_the_goal_then_turns_to_its_heading() -> None:
+    ahead = homing_moves(np.zeros(3), np.array([0.5, 0.0, 0.0]), 0.1, 15.0, tol=0.2)
+    assert ahead == [FORWARD] * 3  # 0.5 m, stopping within 0.2 m
+    left = homing_moves(np.zeros(3), np.array([0.0, 0.6, math.pi]), 0.1, 15.0, tol=0.15)
+    # six left turns face it, five steps reach it, six more face the goal's heading
+    assert left == [LEFT] * 6 + [FORWARD] * 5 + [LEFT] * 6
+    behind_right = homing_moves(np.zeros(3), np.array([0.0, -0.4, 0.0]), 0.1, 15.0, tol=0.1)
+    assert behind_right[:6] == [RIGHT] * 6 and behind_right[-6:] == [LEFT] * 6
+    # without the last turns it ends facing the way it drove
+    assert homing_moves(np.zeros(3), np.array([0.0, 0.6, math.pi]), 0.1, 15.0, 0.15, False) == (
+        [LEFT] * 6 + [FORWARD] * 5
+    )
+    assert homing_moves(np.zeros(3), np.array([0.05, 0.0, 0.1]), 0.1, 15.0, tol=0.2) == []
+
+
+def test_the_goal_place_is_the_median_of_its_nodes_on_the_best_ones_map() -> None:
+    pose = np.array([[0, 0, 0.5], [0.2, 0, 0], [0.1, 0.3, 0], [9, 9, 0]], float)
+    part = np.array([0, 0, 0, 1])
+    place = goal_place(pose, part, [1, 0, 3, 2])  # node 3 is on another part of the map
+    assert np.allclose(place, [0.1, 0.0, 0.0])  # median of nodes 1, 0, 2; node 1's heading
+
+
+def test_the_agent_homes_on_the_map_before_it_stops(
+    world: World, tiny_checkpoints: dict[str, Path]
+) -> None:
+    system = load_system(tiny_checkpoints["ours"])
+    world.robot.set_pose(0.0, 0.0, 0.0)
+    view = to_model_view(world.render()[None])[0]
+    off, on = (
+        make_nav_agent(system, tiny_checkpoints["ours"], NavConfig(map_home_max=m))
+        for m in (0.0, 1.0)
+    )
+    assert off.map_pose is None and on.map_pose is not None
+    for agent in (off, on):
+        agent.reset(view, np.random.default_rng(0))
+        # a map whose goal nodes sit 0.6 m ahead of the node the view matches, facing left
+        n = len(agent.u)
+        agent.map_pose, agent.map_part = np.zeros((n, 3)), np.zeros(n, np.int64)
+        agent.map_pose[agent.goal_nodes] = [0.6, 0.0, math.pi / 2]
+        here = int(np.setdiff1d(np.arange(n), agent.goal_nodes)[0])
+        agent._matched, agent._match = view, (np.array([here]), np.array([1.0]))
+    assert off._stop(view) == STOP  # no homing when it is off
+    # the real room: drive the moves the agent gives until it stops
+    moves = [on._stop(view)]
+    while moves[-1] != STOP:
+        blocked = world.step(moves[-1])
+        if blocked:
+            on.bumped()
+        moves.append(on.act(to_model_view(world.render()[None])[0]))
+    assert moves[:-1] == [FORWARD] * 4 + [LEFT] * 6
+    x, y, yaw = world.pose
+    assert math.hypot(x - 0.6, y) <= 0.2 + 1e-6 and abs(yaw - math.pi / 2) < 0.14

@@ -1,0 +1,70 @@
+"""Homing on the metric map where the stop fires (the `nav` agent's ``map_home_*``; round 8).
+
+The stack's main failure on dev was a stop 0.5-0.8 m beside the goal: the head's P(same place)
+cannot tell a view there from one at the goal, and seven rounds of stop rules on it did not
+move the failures (docs/nav-study.md). The exploration's metric map (posegraph.py: the recorded
+actions placed by the graph's loop closures; no pose read) says where the goal's nodes are and
+where the node the view matches is, to about 0.1 m. So when the stop fires, the agent takes
+its view's best node's map pose as its own, and when the map puts the goal's nodes (their
+median position; the best one's heading) between ``map_home_min`` and ``map_home_max`` metres
+away, it drives there by dead reckoning before stopping: turn toward the goal place, step
+forward until within ``map_home_tol``, turn to the goal heading. Closer than the minimum it is
+probably inside already; farther than the maximum the stop was at a look-alike, or the map or
+the match is wrong, and moving would not help.
+
+``homing_moves`` plans the moves from the estimate (each move does what it should: the room is
+kinematic); the agent runs them and stops early where a forward move is blocked.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+FORWARD, RIGHT, LEFT = 0, 1, 2
+MOST_MOVES = 40
+"""moves a homing may take (its turns included)"""
+
+
+def wrap(a: float) -> float:
+    """An angle in [-pi, pi)."""
+    return (a + math.pi) % (2 * math.pi) - math.pi
+
+
+def goal_place(pose: np.ndarray, part: np.ndarray, goal_nodes: list[int]) -> np.ndarray:
+    """pose: (F, 3) the map, part: (F,) its connected sets -> (3,) the goal's map pose: the
+    median position of the goal nodes on the best one's set, the best one's heading."""
+    nodes = np.asarray(goal_nodes)
+    same = nodes[part[nodes] == part[nodes[0]]]
+    return np.r_[np.median(pose[same, :2], axis=0), pose[nodes[0], 2]]
+
+
+def homing_moves(
+    est: np.ndarray,
+    goal: np.ndarray,
+    step_m: float,
+    turn_deg: float,
+    tol: float,
+    align: bool = True,
+) -> list[int]:
+    """est, goal: (3,) [x, y, yaw] map poses -> the moves from ``est`` to within ``tol`` of the
+    goal's position, then (``align``) to its heading within half a turn, at most
+    ``MOST_MOVES``. Without the last turns the robot ends facing the way it drove, and on dev
+    that spoiled more stops than homing saved (scripts/probes/map_home.py)."""
+    x, y, yaw = (float(v) for v in est)
+    turn = math.radians(turn_deg)
+    moves: list[int] = []
+    while len(moves) < MOST_MOVES and math.hypot(goal[0] - x, goal[1] - y) > tol:
+        bearing = wrap(math.atan2(goal[1] - y, goal[0] - x) - yaw)
+        if abs(bearing) > turn / 2:
+            moves.append(LEFT if bearing > 0 else RIGHT)
+            yaw += turn if bearing > 0 else -turn
+        else:
+            moves.append(FORWARD)
+            x, y = x + step_m * math.cos(yaw), y + step_m * math.sin(yaw)
+    while align and len(moves) < MOST_MOVES and abs(wrap(goal[2] - yaw)) > turn / 2:
+        left = wrap(goal[2] - yaw) > 0
+        moves.append(LEFT if left else RIGHT)
+        yaw += turn if left else -turn
+    return moves
