@@ -6,10 +6,11 @@
 Graph build (closures only, no cache): ours is the verified closures (chunked top-k candidates,
 the head on each, the aligned-window check); the bare one is the unverified mutual nearest
 neighbours over the same features (the same F x F similarities, no head, no check).
-Per view: ours is ``NavAgent.act`` (encode, re-localise, stop test, plan, waypoint, controller)
-on recorded views of the dataset; the bare one is what every learned agent pays per view,
-the encoding (φ, or the reach stage's pixel encoder: what the nodes hold) and one similarity
-search over the nodes. Rendering is left out of both.
+The metric map (posegraph.py, for ``nav.map_home``) against the bare path it starts from,
+each segment's odometry alone. Per view: ours is ``NavAgent.act`` (encode, re-localise, stop
+test, plan, waypoint, controller) on recorded views of the dataset; the bare one is what every
+learned agent pays per view, the encoding (φ, or the reach stage's pixel encoder: what the
+nodes hold) and one similarity search over the nodes. Rendering is left out of both.
 """
 
 from __future__ import annotations
@@ -24,7 +25,9 @@ import numpy as np
 from vaimitate.config import NavConfig
 from vaimitate.data.frames import load_catalog
 from vaimitate.learn.fit import load_system
+from vaimitate.learn.odometry import catalog_odometry
 from vaimitate.learn.reach_stage import reads_rgb, stage_frames, view_features
+from vaimitate.navigate import posegraph
 from vaimitate.navigate.graph import per_frame, verified_closures
 from vaimitate.navigate.memory import mutual_neighbours, top_k
 from vaimitate.navigate.nav_build import make_nav_agent, node_features
@@ -54,6 +57,14 @@ def main(argv: list[str] | None = None) -> dict:
     per_frame(np.arange(len(mutual)), mutual, max(cfg.closures_per_frame, 1), len(u))
     spread_s = time.perf_counter() - start
 
+    local = catalog_odometry(cat)  # the bare map: each segment's own odometry, unjoined
+    start = time.perf_counter()
+    catalog_odometry(cat)
+    bare_map = time.perf_counter() - start
+    start = time.perf_counter()  # the metric map nav.map_home homes on (posegraph.py)
+    posegraph.solve(local, cat.segment, pairs)
+    map_s = time.perf_counter() - start
+
     agent = make_nav_agent(system, args.checkpoint, cfg)
     kind = "rgb" if reads_rgb(system.reach_heads) else "pixels"  # what the agent's views are
     frames = stage_frames(cat, args.data / ".cache", kind)
@@ -63,6 +74,7 @@ def main(argv: list[str] | None = None) -> dict:
     start = time.perf_counter()
     for v in views:
         agent.act(v)
+        agent.homing = None  # a stop starts homing, whose views cost nothing: time full views
     ours_step = (time.perf_counter() - start) / len(views)
     start = time.perf_counter()
     for v in views:
@@ -75,6 +87,8 @@ def main(argv: list[str] | None = None) -> dict:
         "graph_build_s": round(ours_build, 2),
         "bare_mutual_build_s": round(bare_build, 2),
         "per_frame_s": round(spread_s, 3),
+        "map_s": round(map_s, 2),
+        "bare_odometry_s": round(bare_map, 3),
         "closures": len(pairs),
         "bare_closures": len(mutual),
         "ratio_build_vs_bare": round(ours_build / max(bare_build, 1e-9), 3),
@@ -85,6 +99,10 @@ def main(argv: list[str] | None = None) -> dict:
     print(json.dumps(res, indent=1))
     print(f"graph build: ratio nav/bare {res['ratio_build_vs_bare']}")
     print(f"per view: ratio nav/bare {res['ratio_view_vs_bare']}")
+    print(
+        f"metric map: {res['map_s']} s, ratio to the segments' odometry alone "
+        f"{round(map_s / max(bare_map, 1e-9), 1)}"
+    )
     return res
 
 

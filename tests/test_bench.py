@@ -77,6 +77,7 @@ def test_bench_nav_runs(
     res = printed_json(out)
     assert res["frames"] > 0 and res["ms_per_view"] > 0 and res["bare_ms_per_view"] > 0
     assert res["ratio_build_vs_bare"] > 0 and "per view: ratio nav/bare" in out
+    assert res["map_s"] >= 0 and "metric map:" in out
 
 
 def test_bad_precision_is_one_line(tiny_dataset: Path, tmp_path: Path) -> None:

@@ -55,3 +55,6 @@ def test_segments_no_closure_joins_are_separate_maps() -> None:
     assert part[0] == part[150] != part[250]
     # inside one segment the map is the segment's own odometry, moved rigidly
     assert _align(pose[200:, :2], local[200:, :2]).max() < 1e-6
+    # no closure at all (a tiny dataset): every segment is its own map
+    _, alone, kept = solve(local, segment, np.zeros((0, 2), np.int64))
+    assert len(set(alone.tolist())) == 3 and kept.shape == (0,)
