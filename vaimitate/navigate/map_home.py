@@ -22,6 +22,8 @@ import math
 
 import numpy as np
 
+from vaimitate.config import NavConfig
+
 FORWARD, RIGHT, LEFT = 0, 1, 2
 MOST_MOVES = 40
 """moves a homing may take (its turns included)"""
@@ -68,3 +70,24 @@ def homing_moves(
         moves.append(LEFT if left else RIGHT)
         yaw += turn if left else -turn
     return moves
+
+
+def plan_home(
+    pose: np.ndarray,
+    part: np.ndarray,
+    node: int,
+    goal_nodes: list[int],
+    cfg: NavConfig,
+    step_m: float,
+    turn_deg: float,
+) -> list[int]:
+    """pose: (F, 3) the map, part: (F,) its connected sets, node: the view's best node -> the
+    moves home (``homing_moves``), or none: the goal on another part of the map, or not between
+    ``map_home_min`` and ``map_home_max`` away."""
+    if part[node] != part[goal_nodes[0]]:
+        return []
+    goal = goal_place(pose, part, goal_nodes)
+    dist = float(np.hypot(*(goal[:2] - pose[node, :2])))
+    if not cfg.map_home_min < dist < cfg.map_home_max:
+        return []
+    return homing_moves(pose[node], goal, step_m, turn_deg, cfg.map_home_tol)

@@ -38,7 +38,7 @@ from vaimitate.learn.reach_stage import embed, reads_rgb
 from vaimitate.learn.system import VARSystem
 from vaimitate.navigate.agents import STOP, _tensor, method_name
 from vaimitate.navigate.goal import attach_goal
-from vaimitate.navigate.map_home import goal_place, homing_moves
+from vaimitate.navigate.map_home import plan_home
 from vaimitate.navigate.memory import SAME_PLACE, TopoMemory, top_k
 from vaimitate.navigate.scores import HeadScore
 from vaimitate.sim.camera import to_model_view
@@ -176,20 +176,20 @@ class NavAgent:
         return self._next_home()
 
     def _homing(self, u: np.ndarray) -> list[int]:
-        """navigate/map_home.py: the moves from the view's best node to the goal's map pose,
-        or none (no map, the goal on another part of it, or not within the set distances)."""
+        """The moves home on the map from the view's best node (none without a map)."""
         if self.map_pose is None or self.map_part is None:
             return []
         found, p = self._matches(u)
         node = int(found[int(np.argmax(p))])
-        if self.map_part[node] != self.map_part[self.goal_nodes[0]]:
-            return []
-        goal = goal_place(self.map_pose, self.map_part, self.goal_nodes)
-        dist = float(np.hypot(*(goal[:2] - self.map_pose[node, :2])))
-        if not self.cfg.map_home_min < dist < self.cfg.map_home_max:
-            return []
-        est = self.map_pose[node]
-        return homing_moves(est, goal, self.step_m, self.turn_deg, self.cfg.map_home_tol)
+        return plan_home(
+            self.map_pose,
+            self.map_part,
+            node,
+            self.goal_nodes,
+            self.cfg,
+            self.step_m,
+            self.turn_deg,
+        )
 
     def _home_step(self, u: np.ndarray) -> int:
         """A view while homing: the next move, or STOP when none is left or a forward move
