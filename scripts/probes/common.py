@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 from pathlib import Path
 
 import numpy as np
 
+from vaimitate.config import NavConfig
 from vaimitate.data.datamodule import WindowDataModule
 from vaimitate.learn.fit import load_system
 from vaimitate.learn.system import VARSystem
@@ -47,6 +49,17 @@ def in_frame(pose: np.ndarray, origin: np.ndarray) -> np.ndarray:
     return np.stack(
         [c * d[:, 0] + s * d[:, 1], -s * d[:, 0] + c * d[:, 1], pose[:, 2] - origin[..., 2]], 1
     )
+
+
+def run_nav_config(run: Path) -> NavConfig:
+    """The nav settings an evaluate --out folder ran with (its summary.json); keys it predates
+    take their defaults, except the per-frame closure limit, off before it existed."""
+    ran = json.loads((Path(run) / "summary.json").read_text())["config"]["nav"]
+    known = {f.name for f in dataclasses.fields(NavConfig)}
+    cfg = NavConfig(**{k: v for k, v in ran.items() if k in known})
+    if "closures_per_frame" not in ran:
+        cfg = dataclasses.replace(cfg, closures_per_frame=0)
+    return cfg
 
 
 def stop_run_parser(doc: str) -> argparse.ArgumentParser:

@@ -22,28 +22,25 @@ end; the agent reads views, the map and its own actions only.
 
 from __future__ import annotations
 
-import dataclasses
-import json
 import sys
 from pathlib import Path
 
 import numpy as np
 
-from vaimitate.config import EvalConfig, NavConfig
+from vaimitate.config import EvalConfig
 from vaimitate.data.frames import load_catalog
 from vaimitate.learn.fit import load_system
 from vaimitate.learn.odometry import catalog_odometry
 from vaimitate.navigate import posegraph
 from vaimitate.navigate.diagnosis import pose_error
 from vaimitate.navigate.map_home import FORWARD, goal_place, homing_moves
-from vaimitate.navigate.memory import top_k
 from vaimitate.navigate.nav_build import data_folder, make_nav_agent
 from vaimitate.navigate.trials import wilson
 from vaimitate.sim.camera import to_model_view
 from vaimitate.sim.world import world_from_description
 
 sys.path.insert(0, str(Path(__file__).parent))
-from common import nav_run, stop_run_parser  # noqa: E402
+from common import nav_run, run_nav_config, stop_run_parser  # noqa: E402
 
 
 def home(world, moves: list[int]) -> int:
@@ -75,10 +72,9 @@ def main() -> None:
     ap.add_argument("--verbose", action="store_true", help="print each saved or spoiled trial")
     args = ap.parse_args()
     system = load_system(args.checkpoint)
-    ran = json.loads((args.run / "summary.json").read_text())["config"]["nav"]
-    known = {f.name for f in dataclasses.fields(NavConfig)}
-    cfg = NavConfig(**{k: v for k, v in ran.items() if k in known})
+    cfg = run_nav_config(args.run)  # the graph the run planned on
     agent = make_nav_agent(system, args.checkpoint, cfg)
+    agent._matched = None  # no trial runs: _matches searches each view afresh
     cat = load_catalog(data_folder(args.checkpoint, cfg))
     mapped, part, _ = posegraph.solve(
         catalog_odometry(cat), cat.segment, np.asarray(agent.memory.pairs)
@@ -109,8 +105,7 @@ def main() -> None:
                 taken = 0
                 if g:
                     u = agent._unit(to_model_view(world.render()[None])[0])
-                    found = top_k(agent.u @ u, cfg.localise)
-                    p = agent.scorer.near(np.repeat(u[None], len(found), 0), agent.u[found])
+                    found, p = agent._matches(u)  # what the agent's stop localises with
                     node = int(found[int(np.argmax(p))])
                     if name == variants[1][0]:
                         m, deg = pose_error(cat.pose[node].astype(float), np.asarray(start))

@@ -22,47 +22,34 @@ rule, and must reproduce the run's count with the stop at p = 0.4, hops = 10.
 
 from __future__ import annotations
 
-import dataclasses
-import json
 import math
 import sys
 from pathlib import Path
 
 import numpy as np
 
-from vaimitate.config import EvalConfig, NavConfig
+from vaimitate.config import EvalConfig
 from vaimitate.data.frames import load_catalog
 from vaimitate.learn.fit import load_system
 from vaimitate.learn.odometry import catalog_odometry
 from vaimitate.navigate import posegraph
-from vaimitate.navigate.memory import SAME_PLACE, TopoMemory
+from vaimitate.navigate.memory import OFFSET_ACTIONS, TopoMemory
 from vaimitate.navigate.nav_build import data_folder, make_nav_agent
 
 sys.path.insert(0, str(Path(__file__).parent))
-from common import in_frame, nav_run, stop_run_parser  # noqa: E402
+from common import in_frame, nav_run, run_nav_config, stop_run_parser  # noqa: E402
 from stop_rule import inside, outcome, run_of  # noqa: E402
 
 
 def plan_offset(
     graph: TopoMemory, node: int, to_goal: np.ndarray, step_m: float, turn_deg: float
 ) -> tuple[np.ndarray, int, int]:
-    """The goal node's pose (x ahead, y left, yaw rad) in the frame of ``node``, composed from
-    the edges' recorded motions along the cheapest path, the goal node reached and the closures
-    crossed (a SAME_PLACE edge between frames of different moments)."""
-    _, visited = graph.walk(node, to_goal, 400)
-    x = y = yaw = 0.0
-    closures = 0
-    for a, b in zip(visited[:-1], visited[1:], strict=False):
-        lo, hi = graph.cost.indptr[a], graph.cost.indptr[a + 1]
-        e = lo + int(np.flatnonzero(graph.cost.indices[lo:hi] == b)[0])
-        label = int(graph.label[e])
-        if label == 0:
-            x, y = x + step_m * math.cos(yaw), y + step_m * math.sin(yaw)
-        elif label in (1, 2):
-            yaw += math.radians(turn_deg) * (1 if label == 2 else -1)
-        elif label == SAME_PLACE and abs(a - b) != 1:
-            closures += 1
-    return np.array([x, y, yaw]), visited[-1], closures
+    """The goal node's pose (x ahead, y left, yaw rad) in the frame of ``node`` along the
+    cheapest path (``TopoMemory.offset``, what ``nav.stop_offset_m`` reads), the goal node
+    reached and the loop closures crossed (hops between frames that are not neighbours)."""
+    _, visited = graph.walk(node, to_goal, OFFSET_ACTIONS)
+    closures = sum(abs(a - b) != 1 for a, b in zip(visited[:-1], visited[1:], strict=False))
+    return np.array(graph.offset(node, to_goal, step_m, turn_deg)), visited[-1], closures
 
 
 MAP_RULES = [
@@ -120,11 +107,7 @@ def main() -> None:
     args = stop_run_parser(__doc__).parse_args()
     system = load_system(args.checkpoint)
     # the run's own nav settings (an older run lacks the newer keys: their defaults then)
-    ran = json.loads((args.run / "summary.json").read_text())["config"]["nav"]
-    known = {f.name for f in dataclasses.fields(NavConfig)}
-    cfg = NavConfig(**{k: v for k, v in ran.items() if k in known and k != "stop_p"})
-    if "closures_per_frame" not in ran:  # before the per-frame limit existed
-        cfg = dataclasses.replace(cfg, closures_per_frame=0)
+    cfg = run_nav_config(args.run)  # the graph the run planned on
     ecfg = EvalConfig()
     env = system.env["config"]
     step_m, turn_deg = float(env["forward_step_m"]), float(env["turn_step_deg"])

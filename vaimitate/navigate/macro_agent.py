@@ -28,8 +28,7 @@ class MacroNavAgent(NavAgent):
     """See the module docstring."""
 
     def _setup(self) -> None:
-        turn = float((self.system.env or {}).get("config", {}).get("turn_step_deg", 15.0))
-        self.full_turn = max(1, round(360.0 / turn))  # turns of one kind in a full circle
+        self.full_turn = max(1, round(360.0 / self.turn_deg))  # turns of one kind in a circle
 
     def reset(self, goal: np.ndarray, rng: np.random.Generator) -> None:
         super().reset(goal, rng)

@@ -23,15 +23,11 @@ import math
 import numpy as np
 
 from vaimitate.config import NavConfig
+from vaimitate.learn.odometry import FORWARD, LEFT, RIGHT
+from vaimitate.sim.robot import wrap
 
-FORWARD, RIGHT, LEFT = 0, 1, 2
 MOST_MOVES = 40
 """moves a homing may take (its turns included)"""
-
-
-def wrap(a: float) -> float:
-    """An angle in [-pi, pi)."""
-    return (a + math.pi) % (2 * math.pi) - math.pi
 
 
 def goal_place(pose: np.ndarray, part: np.ndarray, goal_nodes: list[int]) -> np.ndarray:

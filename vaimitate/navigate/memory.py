@@ -28,12 +28,12 @@ from scipy import sparse
 from scipy.sparse import csgraph
 
 from vaimitate.config import NOOP
+from vaimitate.learn.odometry import FORWARD, LEFT
 
 SAME_PLACE = -1
 """edge label of a loop closure or a no-op: no action to replay"""
 REVERSE_TURN = (1, 2)
 """turn_right and turn_left undo each other"""
-FORWARD_ACTION = 0
 OFFSET_ACTIONS = 400
 """``offset`` follows a plan this many actions at most (the longest dev path is under 100)"""
 
@@ -195,16 +195,14 @@ class TopoMemory:
         loop closure does nothing. Exact along one segment; across a closure it is off by the
         closure's own error (the two frames show the same place, not the same pose). Infinite
         when the walk ends before a goal node."""
-        _, visited = self.walk(node, to_goal, OFFSET_ACTIONS)
+        steps, visited = self.walk(node, to_goal, OFFSET_ACTIONS)
         if to_goal[visited[-1]] != 0:  # no path to a goal node (or longer than the bound)
             return float("inf"), float("inf"), 0.0
         x = y = yaw = 0.0
         turn = np.radians(turn_deg)
-        for a, b in zip(visited[:-1], visited[1:], strict=False):
-            lo, hi = self.cost.indptr[a], self.cost.indptr[a + 1]
-            label = int(self.label[lo + int(np.flatnonzero(self.cost.indices[lo:hi] == b)[0])])
-            if label == FORWARD_ACTION:
+        for label, _ in steps:  # the recorded actions only: same-place hops move nothing
+            if label == FORWARD:
                 x, y = x + step_m * np.cos(yaw), y + step_m * np.sin(yaw)
             elif label in REVERSE_TURN:
-                yaw += turn if label == 2 else -turn
+                yaw += turn if label == LEFT else -turn
         return float(x), float(y), float(yaw)

@@ -34,6 +34,7 @@ import torch
 import torch.nn.functional as F
 
 from vaimitate.config import NOOP, NavConfig
+from vaimitate.learn.odometry import env_steps
 from vaimitate.learn.reach_stage import embed, reads_rgb
 from vaimitate.learn.system import VARSystem
 from vaimitate.navigate.agents import STOP, _tensor, method_name
@@ -76,9 +77,7 @@ class NavAgent:
         self.phi = phi
         self.trace: list[dict] = []
         self.cost = graph.cost.copy()
-        env = (system.env or {}).get("config", {})
-        self.step_m = float(env.get("forward_step_m", 0.10))  # the recorded moves' size
-        self.turn_deg = float(env.get("turn_step_deg", 15.0))
+        self.step_m, self.turn_deg = env_steps(system.env)  # the recorded moves' size
         # the exploration's metric map (nav.map_home_max > 0; make_nav_agent sets them)
         self.map_pose: np.ndarray | None = None  # (F, 3)
         self.map_part: np.ndarray | None = None  # (F,) its connected sets
@@ -348,7 +347,7 @@ class NavAgent:
         self.view_cost = float(self.to_goal[same].min()) if len(same) else float("inf")
         # nav.stop_nodes: the hop test near the best goal nodes only (the trace keeps view_cost)
         to = self.to_goal if self.to_stop is None else self.to_stop
-        view = float(to[same].min()) if len(same) else float("inf")
+        view = self.view_cost if to is self.to_goal else float(to[same].min(initial=np.inf))
         cost = view if self.cfg.stop_where == "view" else to[self.node]
         if self.hits < self.cfg.stop_steps or cost > self.cfg.stop_hops:
             return False
