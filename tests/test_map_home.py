@@ -11,7 +11,14 @@ import numpy as np
 from vaimitate.config import NavConfig
 from vaimitate.learn.fit import load_system
 from vaimitate.navigate.agents import STOP
-from vaimitate.navigate.map_home import FORWARD, LEFT, RIGHT, goal_place, homing_moves
+from vaimitate.navigate.map_home import (
+    FORWARD,
+    LEFT,
+    RIGHT,
+    goal_place,
+    homing_moves,
+    plan_arrive,
+)
 from vaimitate.navigate.nav_build import make_nav_agent
 from vaimitate.sim.camera import to_model_view
 from vaimitate.sim.world import World
@@ -69,3 +76,49 @@ def test_the_agent_homes_on_the_map_before_it_stops(
     assert moves[:-1] == [FORWARD] * 4 + [LEFT] * 6
     x, y, yaw = world.pose
     assert math.hypot(x - 0.6, y) <= 0.2 + 1e-6 and abs(yaw - math.pi / 2) < 0.14
+
+
+def test_arrival_homes_only_near_the_goals_place_on_its_part_of_the_map() -> None:
+    pose = np.array([[0, 0, 0], [0.6, 0, 0], [0.62, 0.02, 0], [3, 0, 0], [0.6, 0, 0]], float)
+    part = np.array([0, 0, 0, 0, 1])
+    cfg = NavConfig(arrive_m=0.7)
+    goal = [1, 2]  # their place: (0.61, 0.01), heading 0
+    assert plan_arrive(pose, part, 0, goal, cfg, 0.1, 15.0) == [FORWARD] * 5  # 0.61 m
+    assert plan_arrive(pose, part, 3, goal, cfg, 0.1, 15.0) is None  # 2.4 m away: drive on
+    assert plan_arrive(pose, part, 4, goal, cfg, 0.1, 15.0) is None  # another part of the map
+    assert plan_arrive(pose, part, 1, goal, cfg, 0.1, 15.0) == []  # there already: STOP
+    off = NavConfig(arrive_m=0.0)
+    assert plan_arrive(pose, part, 0, goal, off, 0.1, 15.0) is None
+
+
+def test_the_agent_homes_where_the_map_says_it_has_arrived(
+    world: World, tiny_checkpoints: dict[str, Path]
+) -> None:
+    system = load_system(tiny_checkpoints["ours"])
+    world.robot.set_pose(0.0, 0.0, 0.0)
+    view = to_model_view(world.render()[None])[0]
+    # a stop rule that never passes: only the map can end the trial
+    cfg = NavConfig(map_home_max=0.0, arrive_m=0.7, stop_p=1.0)
+    agent = make_nav_agent(system, tiny_checkpoints["ours"], cfg)
+    assert agent.map_pose is not None  # arrival needs the map without stop homing
+    agent.reset(view, np.random.default_rng(0))
+    n = len(agent.u)
+    here = int(np.setdiff1d(np.arange(n), agent.goal_nodes)[0])
+    agent.map_pose, agent.map_part = np.zeros((n, 3)), np.zeros(n, np.int64)
+    agent.map_pose[agent.goal_nodes] = [0.6, 0.0, 0.0]
+    agent._matched, agent._match = view, (np.array([here]), np.array([0.9]))
+    assert agent._arrival(view) == [FORWARD] * 4
+    sure = agent.cfg
+    agent.cfg = NavConfig(map_home_max=0.0, arrive_m=0.7, arrive_p=0.95, stop_p=1.0)
+    assert agent._arrival(view) is None  # the view's best node is not sure enough
+    agent.cfg = NavConfig(map_home_max=0.0, arrive_m=0.5, stop_p=1.0)
+    assert agent._arrival(view) is None  # 0.6 m: not arrived
+    agent.cfg = sure
+    moves = [agent._finish(view)]
+    while moves[-1] != STOP:
+        if world.step(moves[-1]):
+            agent.bumped()
+        moves.append(agent.act(to_model_view(world.render()[None])[0]))
+    assert moves[:-1] == [FORWARD] * 4
+    assert agent.trace[0]["event"] == "arrive"
+    assert math.hypot(world.pose[0] - 0.6, world.pose[1]) <= 0.2 + 1e-6

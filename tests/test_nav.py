@@ -265,6 +265,9 @@ def test_bad_nav_and_reach_settings_are_one_line(
         "nav.goal_vote_k=0",
         "nav.map_home_max=0.2",
         "nav.map_home_tol=-1",
+        "nav.arrive_m=-0.5",
+        "nav.arrive_p=1.5",
+        "nav.arrive_goal_p=-0.1",
     ):
         res = runner.invoke(
             app,

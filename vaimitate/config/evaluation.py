@@ -103,6 +103,14 @@ class NavConfig:
     """... and farther than this (nearer, the robot is probably inside the region already) ..."""
     map_home_tol: float = 0.2
     """... driving to within this of the goal's map position, then turning to its heading"""
+    arrive_m: float = 0.0
+    """> 0: also home where the stop has not fired, once the view's best node is within this
+    many metres of the goal's place on the metric map (navigate/map_home.py ``plan_arrive``;
+    round 9): the passes through the region without stopping. 0: off ..."""
+    arrive_p: float = 0.5
+    """... when the head's P(same place) of the view and that node is at least this ..."""
+    arrive_goal_p: float = 0.0
+    """... and its P(same place) of the view and the goal view at least this"""
     replay: int = 5
     """execute=replay: recorded actions replayed before localising again; execute=macro:
     forward moves in a chunk"""

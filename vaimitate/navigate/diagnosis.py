@@ -15,8 +15,10 @@ per view: that node's recorded pose against the true pose), ``node_error_mean_m`
 ``lost_share`` (share of views with a node over ``LOST_M`` off), ``goal_p`` ([P(same place),
 P(reachable)] of each view and the goal, as the agent scored them, or None), ``to_goal`` (the
 believed node's path cost to the goal per view, or None), ``view_to_goal`` (the cheapest of the
-view's same-place frames', or None) and ``wrong_edges``
-([{"step", "from", "to", "m", "deg"}]: wrong closures it followed).
+view's same-place frames', or None), ``wrong_edges``
+([{"step", "from", "to", "m", "deg"}]: wrong closures it followed), ``stop_view`` (the view the
+agent stopped or began homing at, or None) and ``stop_by`` (``stop``: the stop rule; ``arrive``:
+the metric map, ``nav.arrive_m``; or None).
 
 A loop closure is wrong when its two frames were recorded more than ``CLOSURE_M`` or
 ``CLOSURE_DEG`` apart; a graph's closure precision is 1 - the share of wrong ones.
@@ -162,6 +164,8 @@ def _graph_part(
         "node_error_mean_m": round(float(np.mean(known)), 3) if known else None,
         "lost_share": round(float(np.mean(np.array(known) > LOST_M)), 3) if known else None,
         "wrong_edges": _followed_wrong(trace, truth),
+        "stop_view": next((i for i, e in enumerate(trace) if "event" in e), None),
+        "stop_by": next((e["event"] for e in trace if "event" in e), None),
     }
 
 

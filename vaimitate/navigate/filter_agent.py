@@ -63,9 +63,9 @@ class FilterNavAgent(NavAgent):
         self.node = int(nodes[0])
         self.plan, self.at = self._walk(self.node, self.cfg.track), 0
         self._goal_score(u)
-        if self._at_goal(u):
-            self._log([])
-            return self._stop(u)
+        done = self._finish(u)
+        if done is not None:
+            return done
         self._log(self.plan)
         action = self._vote(nodes, weight)
         self.bump, self.last = False, action

@@ -53,9 +53,9 @@ class MacroNavAgent(NavAgent):
             self._localise(u, self.bump or not self.plan or not self.advanced)
             self.queue, self.edges, end = self._macro(self.path)
             self.advanced, self.expect = bool(self.queue), self.at + end
-        if self._at_goal(u):
-            self._log([])
-            return self._stop(u)
+        done = self._finish(u)
+        if done is not None:
+            return done
         self._log(self.path[: self.cfg.track + 1])
         if self.cfg.home > 0 and self.to_goal[self.node] <= self.cfg.home:
             action, self.moving = self._home(u), None

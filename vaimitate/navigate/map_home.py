@@ -12,6 +12,10 @@ forward until within ``map_home_tol``, turn to the goal heading. Closer than the
 probably inside already; farther than the maximum the stop was at a look-alike, or the map or
 the match is wrong, and moving would not help.
 
+``plan_arrive`` (``arrive_m`` > 0; round 9) homes the same way where the stop has not fired but
+the map already puts the view's best node within ``arrive_m`` of the goal's place: the trials
+that passed through the region without stopping.
+
 ``homing_moves`` plans the moves from the estimate (each move does what it should: the room is
 kinematic); the agent runs them and stops early where a forward move is blocked.
 """
@@ -86,4 +90,24 @@ def plan_home(
     dist = float(np.hypot(*(goal[:2] - pose[node, :2])))
     if not cfg.map_home_min < dist < cfg.map_home_max:
         return []
+    return homing_moves(pose[node], goal, step_m, turn_deg, cfg.map_home_tol)
+
+
+def plan_arrive(
+    pose: np.ndarray,
+    part: np.ndarray,
+    node: int,
+    goal_nodes: list[int],
+    cfg: NavConfig,
+    step_m: float,
+    turn_deg: float,
+) -> list[int] | None:
+    """As ``plan_home``, where the stop has not fired: None (drive on) unless the map puts the
+    goal's place within ``arrive_m`` of ``node`` on its part; else the moves home (none when
+    already within ``map_home_tol`` and facing the goal's heading: STOP)."""
+    if cfg.arrive_m <= 0 or part[node] != part[goal_nodes[0]]:
+        return None
+    goal = goal_place(pose, part, goal_nodes)
+    if float(np.hypot(*(goal[:2] - pose[node, :2]))) > cfg.arrive_m:
+        return None
     return homing_moves(pose[node], goal, step_m, turn_deg, cfg.map_home_tol)

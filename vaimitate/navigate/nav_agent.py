@@ -39,7 +39,7 @@ from vaimitate.learn.reach_stage import embed, reads_rgb
 from vaimitate.learn.system import VARSystem
 from vaimitate.navigate.agents import STOP, _tensor, method_name
 from vaimitate.navigate.goal import attach_goal
-from vaimitate.navigate.map_home import plan_home
+from vaimitate.navigate.map_home import plan_arrive, plan_home
 from vaimitate.navigate.memory import SAME_PLACE, TopoMemory, top_k
 from vaimitate.navigate.scores import HeadScore
 from vaimitate.sim.camera import to_model_view
@@ -127,9 +127,9 @@ class NavAgent:
             self._fail_first_forward(self.plan[self.at :])
         self._localise(u, replan)
         self._goal_score(u)
-        if self._at_goal(u):
-            self._log([])
-            return self._stop(u)
+        done = self._finish(u)
+        if done is not None:
+            return done
         self._log(self.path[: self.cfg.track + 1])
         action = self._choose(u)
         if self.bump and action == FORWARD:  # pushing on would be blocked again
@@ -167,6 +167,34 @@ class NavAgent:
         return int(np.argmax(mean_probs(logits)))
 
     # ---- the stop: at once, or after homing on the map ---------------------------------
+
+    def _finish(self, u: np.ndarray) -> int | None:
+        """STOP or the first move home, where the stop rule passes (``_stop``) or the map says
+        the goal is already near (``_arrival``); None: drive on."""
+        if self._at_goal(u):
+            self._log([], "stop")
+            return self._stop(u)
+        moves = self._arrival(u)
+        if moves is None:
+            return None
+        self._log([], "arrive")
+        self.homing, self.bump = moves, False
+        return self._next_home()
+
+    def _arrival(self, u: np.ndarray) -> list[int] | None:
+        """The moves home when the view's best node is sure enough (``arrive_p``, and the
+        goal's score ``arrive_goal_p``) and the map puts it within ``arrive_m`` of the goal."""
+        cfg = self.cfg
+        if cfg.arrive_m <= 0 or self.map_pose is None or self.goal_p[0] < cfg.arrive_goal_p:
+            return None
+        found, p = self._matches(u)
+        best = int(np.argmax(p))
+        if p[best] < cfg.arrive_p:
+            return None
+        node = int(found[best])
+        return plan_arrive(
+            self.map_pose, self.map_part, node, self.goal_nodes, cfg, self.step_m, self.turn_deg
+        )
 
     def _stop(self, u: np.ndarray) -> int:
         """The stop rule passed at view u: STOP, or the first move home on the map."""
@@ -356,9 +384,12 @@ class NavAgent:
             return bool(np.hypot(x, y) <= self.cfg.stop_offset_m)
         return True
 
-    def _log(self, plan: list[int]) -> None:
+    def _log(self, plan: list[int], event: str = "") -> None:
+        """One trace entry a view; ``event`` (stop, arrive) marks the view the trial ended or
+        began homing at."""
         self.trace.append(
             {
+                **({"event": event} if event else {}),
                 "node": self.node,
                 "plan": plan,
                 "goal_nodes": self.goal_nodes,

@@ -80,6 +80,8 @@ def check_nav_config(cfg: NavConfig) -> None:
         "filter_stay",
         "filter_floor",
         "filter_reseed",
+        "arrive_p",
+        "arrive_goal_p",
     ):
         if not 0 <= getattr(cfg, key) <= 1:
             raise ConfigError(f"nav.{key} must be a probability in [0, 1], got {getattr(cfg, key)}")
@@ -95,6 +97,7 @@ def check_nav_config(cfg: NavConfig) -> None:
         "map_home_max",
         "map_home_min",
         "map_home_tol",
+        "arrive_m",
     )
     if min(getattr(cfg, k) for k in nonneg) < 0 or cfg.closure_cost <= 0:
         raise ConfigError(f"nav.{', nav.'.join(nonneg)} must be >= 0 and nav.closure_cost positive")
@@ -180,7 +183,8 @@ def make_nav_agent(system: VARSystem, checkpoint: Path, cfg: NavConfig) -> NavAg
     else:
         kind = MacroNavAgent if cfg.execute == "macro" else NavAgent
         agent = kind(system, scorer, graph, cfg, phi)
-    if cfg.map_home_max > 0:  # the metric map, from the recorded actions and the closures
+    if cfg.map_home_max > 0 or cfg.arrive_m > 0:
+        # the metric map, from the recorded actions and the closures
         agent.map_pose, agent.map_part, _ = posegraph.solve(
             catalog_odometry(cat), cat.segment, graph.pairs
         )
