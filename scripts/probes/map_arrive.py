@@ -18,8 +18,9 @@ variant never fires, the trial's outcome stands.
 The trial is the agent's own up to the firing view (its trace and trajectory), so the probe is
 exact up to re-rendering: every view before the trial's stop (the diagnosis's ``stop_view``) is
 rendered again at its logged pose. Positive controls, printed: the re-rendered views' goal
-scores against the logged ones (about 0.001 apart), and r = 0 reproduces the run's successes. Pose truth
-puts the robot at a pose and labels the end; the agent reads views, the map and its moves only.
+scores against the logged ones (about 0.001 apart), and r = 0 reproduces the run's successes.
+Pose truth puts the robot at a pose and labels the end; the agent reads views, the map and its
+moves only.
 """
 
 from __future__ import annotations
