@@ -10,9 +10,8 @@ Per view:
    ``local_margin`` more; then, or when there is no plan, or after a bump, it replans from that
    best frame. A node it replans from a third time gets dearer edges (``LOOP_PENALTY``): on
    dev the agent otherwise cycled between two plans;
-2. stop when the head's score of the view and the goal (``stop_score``, ``stop_against``) is
-   >= ``stop_p`` on ``stop_steps`` consecutive views and the located node (``stop_where=node``)
-   or any of the view's same-place frames (``view``) is at most ``stop_hops`` from a goal node;
+2. end the trial where the stop rule passes or the metric map says the goal is near, homing
+   on the map first (stopping.py: the rule, the map's homing and arrival);
 3. act (``execute``): closed, the local controller's best movement action, averaged over the
    plan's nodes up to the waypoint (the farthest of the next ``waypoint`` that the head marks
    reachable), or the inverse model toward the next node (``controller=inverse``); edge, the
@@ -37,11 +36,11 @@ from vaimitate.config import NOOP, NavConfig
 from vaimitate.learn.odometry import env_steps
 from vaimitate.learn.reach_stage import embed, reads_rgb
 from vaimitate.learn.system import VARSystem
-from vaimitate.navigate.agents import STOP, _tensor, method_name
+from vaimitate.navigate.agents import _tensor, method_name
 from vaimitate.navigate.goal import attach_goal
-from vaimitate.navigate.map_home import plan_arrive, plan_home
 from vaimitate.navigate.memory import SAME_PLACE, TopoMemory, top_k
 from vaimitate.navigate.scores import HeadScore
+from vaimitate.navigate.stopping import Stopping
 from vaimitate.sim.camera import to_model_view
 
 FORWARD = 0
@@ -49,13 +48,11 @@ PLAN_HOPS = 300
 """the committed plan's length bound (the longest dev path is under 100 nodes)"""
 LOOP_PENALTY = 5.0
 """added to a node's edges each time the agent replans from it a third time or more"""
-STOP_SCORES = ("near", "reach")
-"""nav.stop_score -> the index in ``goal_p``"""
 FAILED = 1e6
 """cost of an edge that was tried and blocked (finite: csgraph keeps it a path, at a price)"""
 
 
-class NavAgent:
+class NavAgent(Stopping):
     """See the module docstring."""
 
     def __init__(
@@ -165,74 +162,6 @@ class NavAgent:
         # waypoint: one target a few turns ahead is a coin flip between left and right (dev
         # episode A oscillated), the path's nodes together agree
         return int(np.argmax(mean_probs(logits)))
-
-    # ---- the stop: at once, or after homing on the map ---------------------------------
-
-    def _finish(self, u: np.ndarray) -> int | None:
-        """STOP or the first move home, where the stop rule passes (``_stop``) or the map says
-        the goal is already near (``_arrival``); None: drive on."""
-        if self._at_goal(u):
-            self._log([], "stop")
-            return self._stop(u)
-        moves = self._arrival(u)
-        if moves is None:
-            return None
-        self._log([], "arrive")
-        self.homing, self.bump = moves, False
-        return self._next_home()
-
-    def _arrival(self, u: np.ndarray) -> list[int] | None:
-        """The moves home when the view's best node is sure enough (``arrive_p``, and the
-        goal's score ``arrive_goal_p``) and the map puts it within ``arrive_m`` of the goal."""
-        cfg = self.cfg
-        if cfg.arrive_m <= 0 or self.map_pose is None or self.goal_p[0] < cfg.arrive_goal_p:
-            return None
-        found, p = self._matches(u)
-        best = int(np.argmax(p))
-        if p[best] < cfg.arrive_p:
-            return None
-        node = int(found[best])
-        return plan_arrive(
-            self.map_pose, self.map_part, node, self.goal_nodes, cfg, self.step_m, self.turn_deg
-        )
-
-    def _stop(self, u: np.ndarray) -> int:
-        """The stop rule passed at view u: STOP, or the first move home on the map."""
-        self.homing = self._homing(u)
-        self.bump = False
-        return self._next_home()
-
-    def _homing(self, u: np.ndarray) -> list[int]:
-        """The moves home on the map from the view's best node (none without a map)."""
-        if self.map_pose is None or self.map_part is None:
-            return []
-        found, p = self._matches(u)
-        node = int(found[int(np.argmax(p))])
-        return plan_home(
-            self.map_pose,
-            self.map_part,
-            node,
-            self.goal_nodes,
-            self.cfg,
-            self.step_m,
-            self.turn_deg,
-        )
-
-    def _home_step(self, u: np.ndarray) -> int:
-        """A view while homing: the next move, or STOP when none is left or a forward move
-        was just blocked (the view is scored for the trace)."""
-        if self.bump and self.home_move == FORWARD:
-            self.homing = []
-        self.bump = False
-        self._goal_score(u)
-        self._log([])
-        return self._next_home()
-
-    def _next_home(self) -> int:
-        if not self.homing:
-            return STOP
-        self.home_move = self.homing.pop(0)
-        return self.home_move
 
     # ---- parts ----------------------------------------------------------------------------
 
@@ -350,39 +279,6 @@ class NavAgent:
         if edges:
             self.cost.data[edges] = FAILED
             self._costs()
-
-    def _goal_score(self, u: np.ndarray) -> bool:
-        """Score the view against the goal (kept for the stop and the trace); True when the
-        stop's score passes ``stop_p`` (``hits`` counts the consecutive views it does)."""
-        ug = self.u_goal[None]
-        if self.cfg.stop_against == "nodes":  # the goal view and the frames it attached to
-            ug = np.concatenate([ug, self.u[self.goal_nodes]])
-        ui = np.repeat(u[None], len(ug), 0)
-        self.goal_p = (
-            float(self.scorer.near(ui, ug).max()),
-            float(self.scorer.reach(ui, ug).max()),
-        )
-        passed = self.goal_p[STOP_SCORES.index(self.cfg.stop_score)] >= self.cfg.stop_p
-        self.hits = self.hits + 1 if passed else 0
-        return passed
-
-    def _at_goal(self, u: np.ndarray) -> bool:
-        """The stop rule: ``stop_steps`` views in a row past ``stop_p``, and near a goal node:
-        the located node (``stop_where=node``) or any of the view's ``localise`` nearest frames
-        that the head takes for the same place (``view``) at most ``stop_hops`` from one."""
-        found, p = self._matches(u)
-        same = found[p >= self.cfg.closure_p]
-        self.view_cost = float(self.to_goal[same].min()) if len(same) else float("inf")
-        # nav.stop_nodes: the hop test near the best goal nodes only (the trace keeps view_cost)
-        to = self.to_goal if self.to_stop is None else self.to_stop
-        view = self.view_cost if to is self.to_goal else float(to[same].min(initial=np.inf))
-        cost = view if self.cfg.stop_where == "view" else to[self.node]
-        if self.hits < self.cfg.stop_steps or cost > self.cfg.stop_hops:
-            return False
-        if self.cfg.stop_offset_m > 0:  # where the plan says the goal node is, from here
-            x, y, _ = self._walker.offset(self.node, to, self.step_m, self.turn_deg)
-            return bool(np.hypot(x, y) <= self.cfg.stop_offset_m)
-        return True
 
     def _log(self, plan: list[int], event: str = "") -> None:
         """One trace entry a view; ``event`` (stop, arrive) marks the view the trial ended or

@@ -28,8 +28,9 @@ from vaimitate.navigate import posegraph
 from vaimitate.navigate.filter_agent import FilterNavAgent
 from vaimitate.navigate.graph import build_graph
 from vaimitate.navigate.macro_agent import MacroNavAgent
-from vaimitate.navigate.nav_agent import STOP_SCORES, NavAgent
+from vaimitate.navigate.nav_agent import NavAgent
 from vaimitate.navigate.scores import SCORES
+from vaimitate.navigate.stopping import STOP_SCORES
 
 EXECUTE = ("closed", "edge", "replay", "macro")
 LOCALISERS = ("track", "filter")
