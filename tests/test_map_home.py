@@ -18,6 +18,7 @@ from vaimitate.navigate.map_home import (
     goal_place,
     homing_moves,
     plan_arrive,
+    plan_home,
 )
 from vaimitate.navigate.nav_build import make_nav_agent
 from vaimitate.sim.camera import to_model_view
@@ -122,3 +123,12 @@ def test_the_agent_homes_where_the_map_says_it_has_arrived(
     assert moves[:-1] == [FORWARD] * 4
     assert agent.trace[0]["event"] == "arrive"
     assert math.hypot(world.pose[0] - 0.6, world.pose[1]) <= 0.2 + 1e-6
+
+
+def test_nearer_than_the_gate_the_agent_only_turns_to_the_goals_heading() -> None:
+    pose = np.array([[0, 0, 0], [0.1, 0, math.pi / 2], [3, 0, 0]], float)
+    part = np.zeros(3, np.int64)
+    at_once, turn = NavConfig(), NavConfig(map_home_turn=True)
+    assert plan_home(pose, part, 0, [1], at_once, 0.1, 15.0) == []  # 0.1 m: inside, stop
+    assert plan_home(pose, part, 0, [1], turn, 0.1, 15.0) == [LEFT] * 6  # no step, 90° turned
+    assert plan_home(pose, part, 2, [1], turn, 0.1, 15.0) == []  # 2.9 m: a look-alike, stop

@@ -16,8 +16,12 @@ heading.
 For every trial of a nav run that stopped, the robot is put at its stop pose in the real room
 and each variant is stepped there (pybullet, collisions included: a blocked step ends the
 homing), and scored at the pose it ends on (over ``max_steps`` in all is a failure). Positive
-control: "stay" reproduces the run's successes. Pose truth puts the robot there and labels the
-end; the agent reads views, the map and its own actions only.
+control: "stay" reproduces the successes of a run that stopped at once (round 4's default), and
+the run's own variant those of a run that homed (round 8's: the robot is put at the stop view's
+pose, the diagnosis's ``stop_view``). ``--turn-nearer`` adds the variants that, where the map
+puts the goal nearer than the gate, turn to the goal's heading before stopping (round 9). Pose
+truth puts the robot there and labels the end; the agent reads views, the map and its own
+actions only.
 """
 
 from __future__ import annotations
@@ -69,6 +73,11 @@ def main() -> None:
         default=[np.inf, 1.0],
         help="... and nearer than this (m): a stop beside the goal, not a look-alike",
     )
+    ap.add_argument(
+        "--turn-nearer",
+        action="store_true",
+        help="also the variants that, nearer than the gate, turn to the goal's heading (round 9)",
+    )
     ap.add_argument("--verbose", action="store_true", help="print each saved or spoiled trial")
     args = ap.parse_args()
     system = load_system(args.checkpoint)
@@ -84,13 +93,14 @@ def main() -> None:
     eps, goals_pose, trials = nav_run(args.run, args.episodes)
     ecfg = EvalConfig()
     stopped = [t for t in trials if t["stopped"]]
-    variants = [("stay", "", 0.0, False, 0.0, np.inf)] + [
-        (f"{g}, tol {tol}{', heading' if al else ''}, {gate}-{w} m", g, tol, al, gate, w)
+    variants = [("stay", "", 0.0, False, 0.0, np.inf, False)] + [
+        (f"{g}, tol {tol}{', heading' if al else ''}, {gate}-{w} m{tn}", g, tol, al, gate, w, n)
         for g in ("best node", "median")
         for tol in args.tol
         for al in (False, True)
         for gate in args.gate
         for w in args.within
+        for n, tn in [(False, "")] + [(True, ", turn nearer")] * (args.turn_nearer and al)
     ]
     results: dict[str, list[tuple[bool, bool, int]]] = {v[0]: [] for v in variants}
     localised = []
@@ -98,9 +108,12 @@ def main() -> None:
         for t in stopped:
             gn = np.array([g["node"] for g in t["diagnosis"]["goal_nodes"]])
             targets = {"best node": mapped[gn[0]], "median": goal_place(mapped, part, gn)}
-            start = t["trajectory"][-1]
+            # a run that homed (round 8's default) stopped at its stop view, then moved
+            at = t["diagnosis"].get("stop_view")
+            at = t["steps"] if at is None else at
+            start = t["trajectory"][at]
             was = bool(t["success"])
-            for name, g, tol, al, gate, within in variants:
+            for name, g, tol, al, gate, within, nearer in variants:
                 world.robot.set_pose(*start)
                 taken = 0
                 if g:
@@ -114,9 +127,13 @@ def main() -> None:
                     if part[node] == part[gn[0]] and gate < dist < within:
                         moves = homing_moves(mapped[node], targets[g], step_m, turn_deg, tol, al)
                         taken = home(world, moves)
+                    elif part[node] == part[gn[0]] and nearer and dist <= gate:
+                        # inside already, the map says: turn to the goal's heading, no step
+                        moves = homing_moves(mapped[node], targets[g], step_m, turn_deg, 9.0)
+                        taken = home(world, moves)
                 m, deg = pose_error(np.asarray([world.pose], np.float64), goals_pose[t["episode"]])
                 ok = bool(m[0] <= ecfg.success_m and deg[0] <= ecfg.success_deg)
-                over = t["steps"] + taken > ecfg.max_steps
+                over = at + taken > ecfg.max_steps
                 results[name].append((was, ok and not over, taken))
                 if args.verbose and g and was != (ok and not over) and "median" in name:
                     m0, d0 = pose_error(np.asarray([start], float), goals_pose[t["episode"]])

@@ -103,6 +103,8 @@ class NavConfig:
     """... and farther than this (nearer, the robot is probably inside the region already) ..."""
     map_home_tol: float = 0.2
     """... driving to within this of the goal's map position, then turning to its heading"""
+    map_home_turn: bool = False
+    """... and, nearer than ``map_home_min``, turn to the goal's heading before stopping"""
     arrive_m: float = 0.0
     """> 0: also home where the stop has not fired, once the view's best node is within this
     many metres of the goal's place on the metric map (navigate/map_home.py ``plan_arrive``;

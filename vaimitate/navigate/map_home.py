@@ -83,11 +83,15 @@ def plan_home(
 ) -> list[int]:
     """pose: (F, 3) the map, part: (F,) its connected sets, node: the view's best node -> the
     moves home (``homing_moves``), or none: the goal on another part of the map, or not between
-    ``map_home_min`` and ``map_home_max`` away."""
+    ``map_home_min`` and ``map_home_max`` away. Nearer than ``map_home_min``, with
+    ``map_home_turn``, only the turns to the goal's heading (round 9: the success region asks
+    45°, and stops 0.4 m from the goal failed by a few degrees)."""
     if part[node] != part[goal_nodes[0]]:
         return []
     goal = goal_place(pose, part, goal_nodes)
     dist = float(np.hypot(*(goal[:2] - pose[node, :2])))
+    if cfg.map_home_turn and dist <= cfg.map_home_min:  # inside already: face the goal's way
+        return homing_moves(pose[node], goal, step_m, turn_deg, math.inf)
     if not cfg.map_home_min < dist < cfg.map_home_max:
         return []
     return homing_moves(pose[node], goal, step_m, turn_deg, cfg.map_home_tol)
