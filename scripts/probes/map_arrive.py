@@ -13,7 +13,8 @@ it) has P >= p, the head's P(same place) of the view and the goal view is >= q, 
 puts that node within r of the goal's place; the robot is then put at that view's logged pose
 in the real room and runs ``map_home.homing_moves`` (collisions included: a blocked forward
 move ends it), and is scored where it ends (over ``max_steps`` in all is a failure). Where the
-variant never fires, the trial's outcome stands.
+variant never fires, the trial's outcome stands (or, with ``--turn-nearer``, a stop by the rule
+is homed again with ``nav.map_home_turn``: the two round-9 candidates together).
 
 The trial is the agent's own up to the firing view (its trace and trajectory), so the probe is
 exact up to re-rendering: every view before the trial's stop (the diagnosis's ``stop_view``) is
@@ -25,6 +26,7 @@ moves only.
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import sys
 from pathlib import Path
@@ -34,7 +36,7 @@ import numpy as np
 from vaimitate.config import EvalConfig
 from vaimitate.learn.fit import load_system
 from vaimitate.navigate.diagnosis import pose_error
-from vaimitate.navigate.map_home import goal_place, homing_moves
+from vaimitate.navigate.map_home import goal_place, homing_moves, plan_home
 from vaimitate.navigate.nav_build import make_nav_agent
 from vaimitate.navigate.trials import wilson
 from vaimitate.sim.camera import to_model_view
@@ -85,6 +87,12 @@ def main() -> None:
     ap.add_argument("--p", type=float, nargs="+", default=[0.5, 0.7, 0.9])
     ap.add_argument("--q", type=float, nargs="+", default=[0.0, 0.1, 0.2])
     ap.add_argument("--k", type=int, nargs="+", default=[1, 2])
+    ap.add_argument(
+        "--turn-nearer",
+        action="store_true",
+        help="where a variant does not fire and the stop rule did, stop as nav.map_home_turn "
+        "would (re-rendered at the stop view, homed in the room)",
+    )
     args = ap.parse_args()
     system = load_system(args.checkpoint)
     cfg = run_nav_config(args.run)
@@ -125,6 +133,30 @@ def main() -> None:
                 outcome[i, t] = bool(ok and t + taken < ecfg.max_steps)
             return outcome[i, t]
 
+        turned = dataclasses.replace(cfg, map_home_turn=True)
+
+        def stopped(i: int) -> bool:
+            """Trial i where no variant fired: its own outcome, or (``--turn-nearer``) the stop
+            rule's view homed with ``map_home_turn``."""
+            trial = trials[i]
+            at = trial["diagnosis"]["stop_view"]
+            if not args.turn_nearer or trial["diagnosis"]["stop_by"] != "stop":
+                return bool(trial["success"])
+            if (i, -1) not in outcome:
+                world.robot.set_pose(*trial["trajectory"][at])
+                rgb = world.render()
+                u = agent._unit(rgb if agent.reads_rgb else to_model_view(rgb[None])[0])
+                node, _ = agent._best(u)
+                gn = [g["node"] for g in trial["diagnosis"]["goal_nodes"]]
+                moves = plan_home(
+                    agent.map_pose, agent.map_part, node, gn, turned, step_m, turn_deg
+                )
+                taken = home(world, moves)
+                m, deg = pose_error(np.asarray([world.pose]), goals_pose[trial["episode"]])
+                ok = m[0] <= ecfg.success_m and deg[0] <= ecfg.success_deg
+                outcome[i, -1] = bool(ok and at + taken < ecfg.max_steps)
+            return outcome[i, -1]
+
         print(
             f"{args.run}: {len(trials)} trials, {sum(t['success'] for t in trials)} successes; "
             f"{sum(len(r) for r in per_trial)} views re-rendered, goal score against the trace's: "
@@ -136,7 +168,7 @@ def main() -> None:
             for i, trial in enumerate(trials):
                 t = fires(per_trial[i], r, p, q, k)
                 was = bool(trial["success"])
-                now = was if t is None else homed(i, t)
+                now = stopped(i) if t is None else homed(i, t)
                 wins += now
                 fired += t is not None
                 saved += now and not was
