@@ -105,13 +105,15 @@ class NavConfig:
     """... driving to within this of the goal's map position, then turning to its heading"""
     map_home_turn: bool = False
     """... and, nearer than ``map_home_min``, turn to the goal's heading before stopping"""
-    arrive_m: float = 0.0
+    arrive_m: float = 0.5
     """> 0: also home where the stop has not fired, once the view's best node is within this
     many metres of the goal's place on the metric map (navigate/map_home.py ``plan_arrive``;
-    round 9): the passes through the region without stopping. 0: off ..."""
+    round 9). 0: off, as round 8. Chosen on dev's exact probe (seeds 0-1: 78 -> 85 of 100,
+    in-sample), then dev2 76 -> 83 of 104 (registered, out of sample; 9 saved, 2 spoiled;
+    scripts/probes/map_arrive.py, docs/nav-study.md) ..."""
     arrive_p: float = 0.5
     """... when the head's P(same place) of the view and that node is at least this ..."""
-    arrive_goal_p: float = 0.0
+    arrive_goal_p: float = 0.1
     """... and its P(same place) of the view and the goal view at least this"""
     replay: int = 5
     """execute=replay: recorded actions replayed before localising again; execute=macro:
