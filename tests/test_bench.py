@@ -58,7 +58,12 @@ def test_bench_fit_runs(tiny_dataset: Path, capsys: pytest.CaptureFixture[str]) 
     script("bench_fit").main(args)
     out = capsys.readouterr().out
     res = printed_json(out)
-    assert res["ratio_fit_vs_bare"] > 0 and res["ratio_bf16_vs_eager"] > 0
+    assert res["ratio_fit_vs_bare"] > 0
+    if "error" in res["ours_bf16"]:
+        # a CPU without bf16 kernels (oneDNN has no bf16 LSTM there): the bench says so
+        assert "primitive" in res["ours_bf16"]["error"] and "bf16: failed:" in out
+        return
+    assert res["ratio_bf16_vs_eager"] > 0
     for phase in ("bare", "ours", "ours_bf16"):
         assert res[phase]["window_steps_per_s"] > 0 and res[phase]["peak_rss_mb"] > 0
     for phase in ("ours", "ours_bf16"):

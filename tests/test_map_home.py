@@ -54,8 +54,8 @@ def test_the_agent_homes_on_the_map_before_it_stops(
     world.robot.set_pose(0.0, 0.0, 0.0)
     view = to_model_view(world.render()[None])[0]
     off, on = (
-        make_nav_agent(system, tiny_checkpoints["ours"], NavConfig(map_home_max=m))
-        for m in (0.0, 1.0)
+        make_nav_agent(system, tiny_checkpoints["ours"], NavConfig(map_home_max=m, arrive_m=a))
+        for m, a in ((0.0, 0.0), (1.0, 0.5))
     )
     assert off.map_pose is None and on.map_pose is not None
     for agent in (off, on):
@@ -108,6 +108,8 @@ def test_the_agent_homes_where_the_map_says_it_has_arrived(
     agent.map_pose, agent.map_part = np.zeros((n, 3)), np.zeros(n, np.int64)
     agent.map_pose[agent.goal_nodes] = [0.6, 0.0, 0.0]
     agent._matched, agent._match = view, (np.array([here]), np.array([0.9]))
+    assert agent._arrival(view) is None  # the view's score with the goal is below 0.1
+    agent.goal_p = (0.3, 0.3)
     assert agent._arrival(view) == [FORWARD] * 4
     sure = agent.cfg
     agent.cfg = NavConfig(map_home_max=0.0, arrive_m=0.7, arrive_p=0.95, stop_p=1.0)
