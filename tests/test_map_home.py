@@ -17,7 +17,6 @@ from vaimitate.navigate.map_home import (
     RIGHT,
     goal_place,
     homing_moves,
-    plan_arrive,
     plan_home,
 )
 from vaimitate.navigate.nav_build import make_nav_agent
@@ -84,12 +83,12 @@ def test_arrival_homes_only_near_the_goals_place_on_its_part_of_the_map() -> Non
     part = np.array([0, 0, 0, 0, 1])
     cfg = NavConfig(arrive_m=0.7)
     goal = [1, 2]  # their place: (0.61, 0.01), heading 0
-    assert plan_arrive(pose, part, 0, goal, cfg, 0.1, 15.0) == [FORWARD] * 5  # 0.61 m
-    assert plan_arrive(pose, part, 3, goal, cfg, 0.1, 15.0) is None  # 2.4 m away: drive on
-    assert plan_arrive(pose, part, 4, goal, cfg, 0.1, 15.0) is None  # another part of the map
-    assert plan_arrive(pose, part, 1, goal, cfg, 0.1, 15.0) == []  # there already: STOP
+    assert plan_home(pose, part, 0, goal, cfg, 0.1, 15.0, True) == [FORWARD] * 5  # 0.61 m
+    assert plan_home(pose, part, 3, goal, cfg, 0.1, 15.0, True) is None  # 2.4 m away: drive on
+    assert plan_home(pose, part, 4, goal, cfg, 0.1, 15.0, True) is None  # another part of the map
+    assert plan_home(pose, part, 1, goal, cfg, 0.1, 15.0, True) == []  # there already: STOP
     off = NavConfig(arrive_m=0.0)
-    assert plan_arrive(pose, part, 0, goal, off, 0.1, 15.0) is None
+    assert plan_home(pose, part, 0, goal, off, 0.1, 15.0, True) is None
 
 
 def test_the_agent_homes_where_the_map_says_it_has_arrived(
@@ -131,6 +130,6 @@ def test_nearer_than_the_gate_the_agent_only_turns_to_the_goals_heading() -> Non
     pose = np.array([[0, 0, 0], [0.1, 0, math.pi / 2], [3, 0, 0]], float)
     part = np.zeros(3, np.int64)
     at_once, turn = NavConfig(), NavConfig(map_home_turn=True)
-    assert plan_home(pose, part, 0, [1], at_once, 0.1, 15.0) == []  # 0.1 m: inside, stop
+    assert plan_home(pose, part, 0, [1], at_once, 0.1, 15.0) is None  # 0.1 m: inside, stop
     assert plan_home(pose, part, 0, [1], turn, 0.1, 15.0) == [LEFT] * 6  # no step, 90° turned
-    assert plan_home(pose, part, 2, [1], turn, 0.1, 15.0) == []  # 2.9 m: a look-alike, stop
+    assert plan_home(pose, part, 2, [1], turn, 0.1, 15.0) is None  # 2.9 m: a look-alike, stop

@@ -148,9 +148,10 @@ def main() -> None:
                 u = agent._unit(rgb if agent.reads_rgb else to_model_view(rgb[None])[0])
                 node, _ = agent._best(u)
                 gn = [g["node"] for g in trial["diagnosis"]["goal_nodes"]]
-                moves = plan_home(
-                    agent.map_pose, agent.map_part, node, gn, turned, step_m, turn_deg
-                )
+                moves = (
+                    plan_home(agent.map_pose, agent.map_part, node, gn, turned, step_m, turn_deg)
+                    or []
+                )  # None: stop at once
                 taken = home(world, moves)
                 m, deg = pose_error(np.asarray([world.pose]), goals_pose[trial["episode"]])
                 ok = m[0] <= ecfg.success_m and deg[0] <= ecfg.success_deg

@@ -107,7 +107,7 @@ class NavConfig:
     """... and, nearer than ``map_home_min``, turn to the goal's heading before stopping"""
     arrive_m: float = 0.5
     """> 0: also home where the stop has not fired, once the view's best node is within this
-    many metres of the goal's place on the metric map (navigate/map_home.py ``plan_arrive``;
+    many metres of the goal's place on the metric map (navigate/map_home.py ``plan_home``;
     round 9). 0: off, as round 8. Chosen on dev's exact probe (seeds 0-1: 78 -> 85 of 100,
     in-sample), then dev2 76 -> 83 of 104 (registered, out of sample; 9 saved, 2 spoiled;
     scripts/probes/map_arrive.py, docs/nav-study.md) ..."""

@@ -12,9 +12,9 @@ forward until within ``map_home_tol``, turn to the goal heading. Closer than the
 probably inside already; farther than the maximum the stop was at a look-alike, or the map or
 the match is wrong, and moving would not help.
 
-``plan_arrive`` (``arrive_m`` > 0; round 9) homes the same way where the stop has not fired but
-the map already puts the view's best node within ``arrive_m`` of the goal's place: the trials
-that passed through the region without stopping.
+``plan_home(..., arriving=True)`` (``arrive_m`` > 0; round 9) homes the same way where the stop
+has not fired but the map already puts the view's best node within ``arrive_m`` of the goal's
+place: the trials that passed through the region without stopping.
 
 ``homing_moves`` plans the moves from the estimate (each move does what it should: the room is
 kinematic); the agent runs them and stops early where a forward move is blocked.
@@ -80,38 +80,25 @@ def plan_home(
     cfg: NavConfig,
     step_m: float,
     turn_deg: float,
-) -> list[int]:
+    arriving: bool = False,
+) -> list[int] | None:
     """pose: (F, 3) the map, part: (F,) its connected sets, node: the view's best node -> the
-    moves home (``homing_moves``), or none: the goal on another part of the map, or not between
-    ``map_home_min`` and ``map_home_max`` away. Nearer than ``map_home_min``, with
-    ``map_home_turn``, only the turns to the goal's heading (round 9: the success region asks
-    45°, and stops 0.4 m from the goal failed by a few degrees)."""
-    if part[node] != part[goal_nodes[0]]:
-        return []
+    moves home (``homing_moves``; [] when there already: STOP), or None: no homing here.
+
+    Where the stop fired (``arriving`` False): None when the goal is on another part of the map
+    or not between ``map_home_min`` and ``map_home_max`` away (the agent stops at once); nearer
+    than ``map_home_min``, with ``map_home_turn``, only the turns to the goal's heading (round 9:
+    the region asks 45°, and stops 0.4 m from the goal failed by a few degrees).
+    Before it (``arriving``): None (drive on) unless ``arrive_m`` > 0 and the map puts the
+    goal's place within ``arrive_m`` on the node's part."""
+    if (arriving and cfg.arrive_m <= 0) or part[node] != part[goal_nodes[0]]:
+        return None
     goal = goal_place(pose, part, goal_nodes)
     dist = float(np.hypot(*(goal[:2] - pose[node, :2])))
-    if cfg.map_home_turn and dist <= cfg.map_home_min:  # inside already: face the goal's way
+    if arriving:
+        near = dist <= cfg.arrive_m
+    elif cfg.map_home_turn and dist <= cfg.map_home_min:  # inside already: face the goal's way
         return homing_moves(pose[node], goal, step_m, turn_deg, math.inf)
-    if not cfg.map_home_min < dist < cfg.map_home_max:
-        return []
-    return homing_moves(pose[node], goal, step_m, turn_deg, cfg.map_home_tol)
-
-
-def plan_arrive(
-    pose: np.ndarray,
-    part: np.ndarray,
-    node: int,
-    goal_nodes: list[int],
-    cfg: NavConfig,
-    step_m: float,
-    turn_deg: float,
-) -> list[int] | None:
-    """As ``plan_home``, where the stop has not fired: None (drive on) unless the map puts the
-    goal's place within ``arrive_m`` of ``node`` on its part; else the moves home (none when
-    already within ``map_home_tol`` and facing the goal's heading: STOP)."""
-    if cfg.arrive_m <= 0 or part[node] != part[goal_nodes[0]]:
-        return None
-    goal = goal_place(pose, part, goal_nodes)
-    if float(np.hypot(*(goal[:2] - pose[node, :2]))) > cfg.arrive_m:
-        return None
-    return homing_moves(pose[node], goal, step_m, turn_deg, cfg.map_home_tol)
+    else:
+        near = cfg.map_home_min < dist < cfg.map_home_max
+    return homing_moves(pose[node], goal, step_m, turn_deg, cfg.map_home_tol) if near else None

@@ -25,7 +25,7 @@ import numpy as np
 
 from vaimitate.learn.odometry import FORWARD
 from vaimitate.navigate.agents import STOP
-from vaimitate.navigate.map_home import plan_arrive, plan_home
+from vaimitate.navigate.map_home import plan_home
 
 STOP_SCORES = ("near", "reach")
 """nav.stop_score -> the index in ``goal_p``"""
@@ -58,15 +58,7 @@ class Stopping:
         if self.map_pose is None or self.map_part is None:
             return []
         node, _ = self._best(u)
-        return plan_home(
-            self.map_pose,
-            self.map_part,
-            node,
-            self.goal_nodes,
-            self.cfg,
-            self.step_m,
-            self.turn_deg,
-        )
+        return self._plan(node, arriving=False) or []
 
     def _arrival(self, u: np.ndarray) -> list[int] | None:
         """The moves home when the view's best node is sure enough (``arrive_p``, and the
@@ -78,8 +70,18 @@ class Stopping:
         node, p = self._best(u)
         if p < cfg.arrive_p:
             return None
-        return plan_arrive(
-            self.map_pose, self.map_part, node, self.goal_nodes, cfg, self.step_m, self.turn_deg
+        return self._plan(node, arriving=True)
+
+    def _plan(self, node: int, arriving: bool) -> list[int] | None:
+        return plan_home(
+            self.map_pose,
+            self.map_part,
+            node,
+            self.goal_nodes,
+            self.cfg,
+            self.step_m,
+            self.turn_deg,
+            arriving,
         )
 
     def _start_home(self, moves: list[int]) -> int:
