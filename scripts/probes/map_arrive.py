@@ -61,12 +61,10 @@ def views(agent, world, trial: dict, goal_view: np.ndarray) -> np.ndarray:
         rgb = world.render()
         u = agent._unit(rgb if agent.reads_rgb else to_model_view(rgb[None])[0])
         agent._goal_score(u)
-        found, p = agent._matches(u)
-        b = int(np.argmax(p))
-        node = int(found[b])
+        node, p = agent._best(u)  # what the agent's arrival reads
         same = agent.map_part[node] == agent.map_part[gn[0]]
         d = np.hypot(*(goal[:2] - agent.map_pose[node, :2])) if same else np.inf
-        rows.append((node, p[b], agent.goal_p[0], d))
+        rows.append((node, p, agent.goal_p[0], d))
     return np.asarray(rows, np.float64).reshape(-1, 4)
 
 
@@ -118,6 +116,14 @@ def main() -> None:
             per_trial.append(rows)
         outcome: dict[tuple[int, int], bool] = {}
 
+        def ends_inside(trial: dict, t: int, moves: list[int]) -> bool:
+            """``moves`` run in the room from the trial's view t: inside the region, in time."""
+            world.robot.set_pose(*trial["trajectory"][t])
+            taken = home(world, moves)
+            m, deg = pose_error(np.asarray([world.pose]), goals_pose[trial["episode"]])
+            ok = m[0] <= ecfg.success_m and deg[0] <= ecfg.success_deg
+            return bool(ok and t + taken < ecfg.max_steps)
+
         def homed(i: int, t: int) -> bool:
             """Trial i homing from its view t: inside the region at the end, in time."""
             if (i, t) not in outcome:
@@ -126,11 +132,7 @@ def main() -> None:
                 gn = [g["node"] for g in trial["diagnosis"]["goal_nodes"]]
                 goal = goal_place(agent.map_pose, agent.map_part, gn)
                 moves = homing_moves(agent.map_pose[node], goal, step_m, turn_deg, cfg.map_home_tol)
-                world.robot.set_pose(*trial["trajectory"][t])
-                taken = home(world, moves)
-                m, deg = pose_error(np.asarray([world.pose]), goals_pose[trial["episode"]])
-                ok = m[0] <= ecfg.success_m and deg[0] <= ecfg.success_deg
-                outcome[i, t] = bool(ok and t + taken < ecfg.max_steps)
+                outcome[i, t] = ends_inside(trial, t, moves)
             return outcome[i, t]
 
         turned = dataclasses.replace(cfg, map_home_turn=True)
@@ -152,10 +154,7 @@ def main() -> None:
                     plan_home(agent.map_pose, agent.map_part, node, gn, turned, step_m, turn_deg)
                     or []
                 )  # None: stop at once
-                taken = home(world, moves)
-                m, deg = pose_error(np.asarray([world.pose]), goals_pose[trial["episode"]])
-                ok = m[0] <= ecfg.success_m and deg[0] <= ecfg.success_deg
-                outcome[i, -1] = bool(ok and at + taken < ecfg.max_steps)
+                outcome[i, -1] = ends_inside(trial, at, moves)
             return outcome[i, -1]
 
         print(

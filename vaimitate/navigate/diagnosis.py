@@ -150,6 +150,8 @@ def _graph_part(
         error.append([round(float(m), 3), round(float(deg), 1)])
     known = [e[0] for e in error if e is not None]
     near = (gm <= cfg.success_m) & (gdeg <= cfg.success_deg)
+    # the view the trial ended or began homing at, and why (the trace marks it)
+    end = next(((i, e["event"]) for i, e in enumerate(trace) if "event" in e), (None, None))
     return {
         "goal_nodes": [
             {"node": int(g), "m": round(float(m), 3), "deg": round(float(d), 1)}
@@ -164,8 +166,8 @@ def _graph_part(
         "node_error_mean_m": round(float(np.mean(known)), 3) if known else None,
         "lost_share": round(float(np.mean(np.array(known) > LOST_M)), 3) if known else None,
         "wrong_edges": _followed_wrong(trace, truth),
-        "stop_view": next((i for i, e in enumerate(trace) if "event" in e), None),
-        "stop_by": next((e["event"] for e in trace if "event" in e), None),
+        "stop_view": end[0],
+        "stop_by": end[1],
     }
 
 

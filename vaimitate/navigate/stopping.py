@@ -39,7 +39,7 @@ class Stopping:
         already near; None: drive on."""
         if self._at_goal(u):
             self._log([], "stop")
-            return self._start_home(self._homing(u))
+            return self._stop(u)
         moves = self._arrival(u)
         if moves is None:
             return None
