@@ -15,6 +15,8 @@ from vaimitate.navigate.map_home import (
     FORWARD,
     LEFT,
     RIGHT,
+    carry,
+    dead_reckon,
     goal_place,
     homing_moves,
     plan_home,
@@ -133,3 +135,66 @@ def test_nearer_than_the_gate_the_agent_only_turns_to_the_goals_heading() -> Non
     assert plan_home(pose, part, 0, [1], at_once, 0.1, 15.0) is None  # 0.1 m: inside, stop
     assert plan_home(pose, part, 0, [1], turn, 0.1, 15.0) == [LEFT] * 6  # no step, 90° turned
     assert plan_home(pose, part, 2, [1], turn, 0.1, 15.0) is None  # 2.9 m: a look-alike, stop
+
+
+def test_dead_reckoning_carries_an_earlier_fix_by_the_moves_since() -> None:
+    odo = np.zeros(3)
+    for action, blocked in ((FORWARD, False), (LEFT, False), (FORWARD, True), (FORWARD, False)):
+        odo = dead_reckon(odo, action, blocked, 0.1, 90.0)
+    assert np.allclose(odo, [0.1, 0.1, math.pi / 2])  # the blocked move moved nothing
+    # a fix at map pose (1, 2) facing -y, matched when the agent's own pose was (0.1, 0, 0):
+    # since then it turned left and stepped once, so on the map it is at (1, 2 - 0.0) + 0.1 east
+    fix = np.array([1.0, 2.0, -math.pi / 2])
+    now = carry(fix, np.array([0.1, 0.0, 0.0]), odo)
+    assert np.allclose(now, [1.1, 2.0, 0.0])
+    assert np.allclose(carry(fix, odo, odo), fix)  # no move: the fix itself
+
+
+def test_arrival_waits_for_a_fix_its_dead_reckoning_confirms(
+    world: World, tiny_checkpoints: dict[str, Path]
+) -> None:
+    """With ``arrive_confirm``, a best node near the goal's place that no earlier fix of the
+    last ``arrive_confirm`` views, carried forward by the moves since, lands near (a look-alike
+    seen once) does not end the trial; one that one does, does."""
+    system = load_system(tiny_checkpoints["ours"])
+    world.robot.set_pose(0.0, 0.0, 0.0)
+    view = to_model_view(world.render()[None])[0]
+    cfg = NavConfig(map_home_max=0.0, arrive_m=0.7, stop_p=1.0, arrive_confirm=3)
+    agent = make_nav_agent(system, tiny_checkpoints["ours"], cfg)
+    n = len(agent.u)
+
+    def trial() -> tuple[int, int, int]:
+        """A fresh trial on a hand-made map: nodes a at 0 m, b 0.1 m ahead, far 2 m ahead,
+        the goal's 0.65 m ahead (a and b near it, far not)."""
+        agent.reset(view, np.random.default_rng(0))
+        a, b, far = (int(i) for i in np.setdiff1d(np.arange(n), agent.goal_nodes)[:3])
+        agent.map_pose, agent.map_part = np.zeros((n, 3)), np.zeros(n, np.int64)
+        agent.map_pose[agent.goal_nodes] = [0.65, 0.0, 0.0]
+        agent.map_pose[[a, b, far]] = [[0.0, 0.0, 0.0], [0.1, 0.0, 0.0], [2.0, 0.0, 0.0]]
+        agent.goal_p = (0.3, 0.3)
+        return a, b, far
+
+    def seen(node: int, moved: bool, p: float = 0.9) -> list[int] | None:
+        """A view whose best node is ``node`` (P ``p``), after a forward move or a blocked one."""
+        agent.odo = dead_reckon(agent.odo, FORWARD, not moved, 0.1, 15.0)
+        agent.views += 1
+        agent._matched, agent._match = view, (np.array([node]), np.array([p]))
+        return agent._arrival(view)
+
+    a, b, far = trial()
+    assert seen(a, False) is None  # near the goal, but nothing earlier confirms it
+    assert seen(far, True) is None  # not near the goal
+    assert seen(b, False) == [FORWARD] * 4  # a, carried 0.1 m ahead, lands on b: arrived
+    a, b, far = trial()
+    assert seen(far, False) is None
+    assert seen(b, True) is None  # far, carried 0.1 m ahead, is 1.9 m from b: a look-alike?
+    # the window: a fix 3 views back confirms, one 4 views back does not (nor do unsure views)
+    for unsure, arrives in ((2, True), (3, False)):
+        a, b, far = trial()
+        assert seen(a, False) is None
+        for _ in range(unsure):
+            assert seen(far, False, p=0.1) is None
+        assert (seen(b, False) is not None) is arrives
+    agent.cfg = NavConfig(map_home_max=0.0, arrive_m=0.7, stop_p=1.0)  # off: b arrives at once
+    a, b, far = trial()
+    assert seen(b, False) == [FORWARD] * 4

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 from dataclasses import replace
 from pathlib import Path
 
@@ -19,6 +20,7 @@ from vaimitate.learn.system import VARSystem
 from vaimitate.models.reach import PairHeads, gap_bins
 from vaimitate.navigate.goal import attach_goal
 from vaimitate.navigate.graph import per_frame, verified_closures
+from vaimitate.navigate.map_home import carry
 from vaimitate.navigate.memory import TopoMemory, mutual_neighbours
 from vaimitate.navigate.nav_agent import FAILED, FORWARD
 from vaimitate.navigate.nav_build import make_nav_agent
@@ -268,6 +270,8 @@ def test_bad_nav_and_reach_settings_are_one_line(
         "nav.arrive_m=-0.5",
         "nav.arrive_p=1.5",
         "nav.arrive_goal_p=-0.1",
+        "nav.arrive_confirm=-1",
+        "nav.arrive_confirm_m=-0.3",
     ):
         res = runner.invoke(
             app,
@@ -334,6 +338,12 @@ def test_every_execution_mode_runs_a_trial_in_a_real_room(
         # it never stops (stop_p 1), so it acts max_steps times, and logs every view
         assert t.steps == 6 and not t.stopped and len(agent.trace) == 6, (mode, t)
         assert all(e["node"] is not None and e["goal_nodes"] for e in agent.trace)
+        # its dead reckoning (arrival's confirming fixes) from its moves and bumps alone puts
+        # it where the room did after the first five (the sixth is reckoned at the next view)
+        x, y, yaw = carry(np.asarray(t.trajectory[0]), np.zeros(3), agent.odo)
+        tx, ty, tyaw = t.trajectory[5]
+        assert agent.views == 6 and math.hypot(x - tx, y - ty) < 1e-3, (mode, agent.odo)
+        assert abs((yaw - tyaw + math.pi) % (2 * math.pi) - math.pi) < 1e-3
 
 
 def test_a_macro_chunk_is_the_plan_with_its_turns_cancelled(

@@ -115,6 +115,13 @@ class NavConfig:
     """... when the head's P(same place) of the view and that node is at least this ..."""
     arrive_goal_p: float = 0.1
     """... and its P(same place) of the view and the goal view at least this"""
+    arrive_confirm: int = 0
+    """> 0: arrival also asks for a confirming fix among the last this many views: one whose
+    best node (P >= ``arrive_p``, the same part of the map), carried forward by the agent's own
+    moves since (its dead reckoning), lands within ``arrive_confirm_m`` of the view's best node
+    on the map (round 10; navigate/stopping.py, scripts/probes/map_confirm.py). 0: off ..."""
+    arrive_confirm_m: float = 0.3
+    """... the confirming fix's tolerance in metres"""
     replay: int = 5
     """execute=replay: recorded actions replayed before localising again; execute=macro:
     forward moves in a chunk"""

@@ -50,7 +50,7 @@ class FilterNavAgent(NavAgent):
         self.proposed: list[int] = []  # forward edges the last vote followed
         self.routed: tuple[np.ndarray, np.ndarray] | None = None  # voters -> their next node
 
-    def act(self, obs: np.ndarray) -> int:
+    def _act(self, obs: np.ndarray) -> int:
         u = self._unit(obs)
         if self.homing is not None:  # stopped: homing on the map, then STOP
             return self._home_step(u)

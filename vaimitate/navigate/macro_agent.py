@@ -38,7 +38,7 @@ class MacroNavAgent(NavAgent):
         self.blocked: set[int] = set()  # actions blocked at this pose (cleared by a real move)
         self.last = -1  # the last action taken
 
-    def act(self, obs: np.ndarray) -> int:
+    def _act(self, obs: np.ndarray) -> int:
         u = self._unit(obs)
         if self.homing is not None:
             return self._home_step(u)

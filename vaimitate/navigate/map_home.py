@@ -16,6 +16,10 @@ the match is wrong, and moving would not help.
 has not fired but the map already puts the view's best node within ``arrive_m`` of the goal's
 place: the trials that passed through the region without stopping.
 
+``arrive_confirm`` > 0 (round 10) asks arrival for a second opinion from the agent's own dead
+reckoning (``dead_reckon``): an earlier confident match, carried forward by the moves since
+(``carry``), has to land near the view's best node on the map.
+
 ``homing_moves`` plans the moves from the estimate (each move does what it should: the room is
 kinematic); the agent runs them and stops early where a forward move is blocked.
 """
@@ -70,6 +74,28 @@ def homing_moves(
         moves.append(LEFT if left else RIGHT)
         yaw += turn if left else -turn
     return moves
+
+
+def dead_reckon(odo: np.ndarray, action: int, blocked: bool, step_m: float, turn_deg: float):
+    """odo: (3,) [x, y, yaw] the agent's pose in its own frame -> (3,) after ``action`` at its
+    nominal size (a blocked move, by the bumper, moved nothing; a no-op neither)."""
+    x, y, yaw = (float(v) for v in odo)
+    if action == FORWARD and not blocked:
+        x, y = x + step_m * math.cos(yaw), y + step_m * math.sin(yaw)
+    elif action in (LEFT, RIGHT):
+        yaw += math.radians(turn_deg) * (1 if action == LEFT else -1)
+    return np.array([x, y, yaw])
+
+
+def carry(fix: np.ndarray, odo_then: np.ndarray, odo_now: np.ndarray) -> np.ndarray:
+    """fix: (3,) the map pose matched at an earlier view; odo_then, odo_now: (3,) the agent's
+    dead reckoning then and now -> (3,) the map pose the moves since lead to from ``fix``."""
+    dx, dy = odo_now[0] - odo_then[0], odo_now[1] - odo_then[1]
+    c, s = math.cos(odo_then[2]), math.sin(odo_then[2])
+    ahead, left = c * dx + s * dy, -s * dx + c * dy  # the move in the frame of the view then
+    c, s = math.cos(fix[2]), math.sin(fix[2])
+    turn = odo_now[2] - odo_then[2]
+    return np.array([fix[0] + c * ahead - s * left, fix[1] + s * ahead + c * left, fix[2] + turn])
 
 
 def plan_home(

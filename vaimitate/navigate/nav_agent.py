@@ -38,6 +38,7 @@ from vaimitate.learn.reach_stage import embed, reads_rgb
 from vaimitate.learn.system import VARSystem
 from vaimitate.navigate.agents import _tensor, method_name
 from vaimitate.navigate.goal import attach_goal
+from vaimitate.navigate.map_home import dead_reckon
 from vaimitate.navigate.memory import SAME_PLACE, TopoMemory, top_k
 from vaimitate.navigate.scores import HeadScore
 from vaimitate.navigate.stopping import Stopping
@@ -103,6 +104,10 @@ class NavAgent(Stopping):
         self._matched: np.ndarray | None = None  # the view ``_match`` was searched for
         self.homing: list[int] | None = None  # the moves left homing on the map, once stopped
         self.home_move = -1  # the last of them taken
+        # dead reckoning (arrival's confirming fixes, nav.arrive_confirm): the agent's pose in
+        # its own frame from the nominal size of its moves, and the views' confident matches
+        self.views, self.last_action, self.odo = 0, NOOP, np.zeros(3)
+        self.fixes: list[tuple[int, np.ndarray, int]] = []  # (view, odo then, best node)
 
     def bumped(self) -> None:
         """The last move was blocked (called by the trial loop)."""
@@ -116,6 +121,17 @@ class NavAgent(Stopping):
     # ---- per view -------------------------------------------------------------------------
 
     def act(self, obs: np.ndarray) -> int:
+        """The action at this view (``_act``, the variant's), after the dead reckoning of the
+        last one (``odo``: its nominal size; nothing where the bumper said it was blocked)."""
+        if self.views:
+            self.odo = dead_reckon(
+                self.odo, self.last_action, self.bump, self.step_m, self.turn_deg
+            )
+        self.views += 1
+        self.last_action = self._act(obs)
+        return self.last_action
+
+    def _act(self, obs: np.ndarray) -> int:
         u = self._unit(obs)
         if self.homing is not None:
             return self._home_step(u)

@@ -99,6 +99,8 @@ def check_nav_config(cfg: NavConfig) -> None:
         "map_home_min",
         "map_home_tol",
         "arrive_m",
+        "arrive_confirm",
+        "arrive_confirm_m",
     )
     if min(getattr(cfg, k) for k in nonneg) < 0 or cfg.closure_cost <= 0:
         raise ConfigError(f"nav.{', nav.'.join(nonneg)} must be >= 0 and nav.closure_cost positive")

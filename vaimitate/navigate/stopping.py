@@ -13,7 +13,9 @@ Per view, before the agent acts (``_finish``):
    the map if the map puts the goal ``map_home_min``-``map_home_max`` away (round 8), then stops;
 2. else, with ``arrive_m`` > 0 (round 9), arrival on the map (``_arrival``): the view's best
    node sure enough (``arrive_p``, ``arrive_goal_p``) and within ``arrive_m`` of the goal's
-   place on the map; the agent homes from there and stops.
+   place on the map; the agent homes from there and stops. With ``arrive_confirm`` > 0 (round
+   10) an earlier confident match, carried forward by the agent's dead reckoning (``odo``,
+   NavAgent.act), must also land within ``arrive_confirm_m`` of that node.
 
 While homing (``_home_step``) the views are only scored for the trace; a blocked forward move
 ends the homing with STOP. The moves themselves are map_home.py's.
@@ -25,7 +27,7 @@ import numpy as np
 
 from vaimitate.learn.odometry import FORWARD
 from vaimitate.navigate.agents import STOP
-from vaimitate.navigate.map_home import plan_home
+from vaimitate.navigate.map_home import carry, plan_home
 
 STOP_SCORES = ("near", "reach")
 """nav.stop_score -> the index in ``goal_p``"""
@@ -65,12 +67,32 @@ class Stopping:
         goal's score ``arrive_goal_p``) and the map puts it within ``arrive_m`` of the goal;
         None: not arrived."""
         cfg = self.cfg
-        if cfg.arrive_m <= 0 or self.map_pose is None or self.goal_p[0] < cfg.arrive_goal_p:
+        if cfg.arrive_m <= 0 or self.map_pose is None:
             return None
         node, p = self._best(u)
         if p < cfg.arrive_p:
             return None
+        confirmed = self._confirmed(node)
+        self.fixes.append((self.views, self.odo.copy(), node))  # a fix for the views to come
+        if self.goal_p[0] < cfg.arrive_goal_p or not confirmed:
+            return None
         return self._plan(node, arriving=True)
+
+    def _confirmed(self, node: int) -> bool:
+        """``arrive_confirm`` > 0: one of the fixes of the last ``arrive_confirm`` views,
+        carried forward by the moves since, lands within ``arrive_confirm_m`` of ``node`` on
+        the map (True when off)."""
+        cfg, pose, part = self.cfg, self.map_pose, self.map_part
+        if cfg.arrive_confirm <= 0:
+            return True
+        for view, odo, fix in reversed(self.fixes):
+            if view < self.views - cfg.arrive_confirm:
+                break
+            if part[fix] == part[node]:
+                at = carry(pose[fix], odo, self.odo)
+                if np.hypot(*(at[:2] - pose[node, :2])) <= cfg.arrive_confirm_m:
+                    return True
+        return False
 
     def _plan(self, node: int, arriving: bool) -> list[int] | None:
         return plan_home(
