@@ -17,7 +17,10 @@ moves the agent made since (forward ``step_m``, turns ``turn_deg``, nothing for 
 what its bumper tells it) lands within ``tol`` m of the firing view's best node on the map.
 A look-alike seen once is not confirmed by where the agent was before. With ``--fuse`` the
 homing starts from the mean of the confirming fixes' carried poses and the view's node, not
-from the node alone.
+from the node alone. With ``--carry`` a second way in: arrival also fires where the newest fix of
+the last W views, carried forward, lands within r of the goal's place (the view's goal score
+still >= q), homing from that carried pose: the passes, where the robot crossed the region
+without a sure match there.
 
 The views are re-rendered as in map_arrive.py (its ``views``), so W = 0 is round 9's arrival
 and must reproduce map_arrive.py's figure for the same r, p, q (a positive control). The
@@ -40,7 +43,15 @@ from vaimitate.config import EvalConfig
 from vaimitate.data.frames import load_catalog
 from vaimitate.learn.fit import load_system
 from vaimitate.navigate.diagnosis import pose_error
-from vaimitate.navigate.map_home import goal_place, homing_moves
+from vaimitate.navigate.map_home import (
+    FORWARD,
+    LEFT,
+    RIGHT,
+    carry,
+    dead_reckon,
+    goal_place,
+    homing_moves,
+)
 from vaimitate.navigate.nav_build import make_nav_agent
 from vaimitate.navigate.trials import wilson
 from vaimitate.sim.camera import to_model_view
@@ -56,34 +67,32 @@ LOOKALIKE_M = 0.5
 
 
 def moves_odometry(traj: np.ndarray, step_m: float, turn_deg: float) -> np.ndarray:
-    """traj: (V, 3) logged poses -> (V, 3) the agent's dead reckoning from its first view, from
-    the nominal size of each move it made (read off the trajectory: ahead, a turn, or blocked)."""
+    """traj: (V, 3) logged poses -> (V, 3) the agent's dead reckoning from its first view
+    (map_home.dead_reckon, as the agent runs it), the moves read off the trajectory: ahead,
+    a turn, or a blocked move (the bumper)."""
     turn = math.radians(turn_deg)
     out = np.zeros((len(traj), 3))
     for t in range(1, len(traj)):
-        x, y, yaw = out[t - 1]
-        moved = math.hypot(*(traj[t, :2] - traj[t - 1, :2])) > step_m / 2
         d_yaw = (traj[t, 2] - traj[t - 1, 2] + math.pi) % (2 * math.pi) - math.pi
-        if moved:
-            x, y = x + step_m * math.cos(yaw), y + step_m * math.sin(yaw)
-        elif abs(d_yaw) > turn / 2:
-            yaw += math.copysign(turn, d_yaw)
-        out[t] = x, y, yaw
+        moved = math.hypot(*(traj[t, :2] - traj[t - 1, :2])) > step_m / 2
+        action = LEFT if d_yaw > turn / 2 else RIGHT if d_yaw < -turn / 2 else FORWARD
+        out[t] = dead_reckon(out[t - 1], action, action == FORWARD and not moved, step_m, turn_deg)
     return out
-
-
-def carried(fix: np.ndarray, rel: np.ndarray) -> np.ndarray:
-    """fix: (3,) a map pose, rel: (3,) a move in its frame -> (3,) the map pose it leads to."""
-    c, s = math.cos(fix[2]), math.sin(fix[2])
-    return np.array(
-        [fix[0] + c * rel[0] - s * rel[1], fix[1] + s * rel[0] + c * rel[1], fix[2] + rel[2]]
-    )
 
 
 def fused(poses: list[np.ndarray]) -> np.ndarray:
     """(3,) poses -> (3,) their mean position and circular mean heading."""
     a = np.asarray(poses)
     return np.r_[a[:, :2].mean(0), math.atan2(np.sin(a[:, 2]).mean(), np.cos(a[:, 2]).mean())]
+
+
+def fixes(rows: np.ndarray, odo: np.ndarray, pose: np.ndarray, w: int, p: float, t: int):
+    """The fixes of views t-w .. t-1 (best node with P >= p), newest first, each as (its node,
+    its map pose carried forward to view t)."""
+    for s in range(t - 1, max(0, t - w) - 1, -1):
+        if rows[s, 1] >= p:
+            fix = int(rows[s, 0])
+            yield fix, carry(pose[fix], odo[s], odo[t])
 
 
 def confirmations(
@@ -95,21 +104,43 @@ def confirmations(
     p: float,
     tol: float,
 ) -> list[list[np.ndarray]]:
-    """Per view t: the carried map poses of the confirming fixes among views t-w .. t-1 (a fix:
-    best node with P >= p, on t's part, carried within ``tol`` of t's best node)."""
-    out: list[list[np.ndarray]] = []
+    """Per view t: the carried map poses of the confirming fixes (``fixes`` on t's part of the
+    map, carried within ``tol`` of t's best node), as the agent's ``_confirmed`` asks."""
+    out = []
     for t in range(len(rows)):
         node = int(rows[t, 0])
-        found = []
-        for s in range(max(0, t - w), t):
-            fix = int(rows[s, 0])
-            if rows[s, 1] < p or part[fix] != part[node]:
-                continue
-            rel = in_frame(odo[t][None], odo[s])[0]
-            at = carried(pose[fix], rel)
-            if math.hypot(*(at[:2] - pose[node, :2])) <= tol:
-                found.append(at)
-        out.append(found)
+        out.append(
+            [
+                at
+                for fix, at in fixes(rows, odo, pose, w, p, t)
+                if part[fix] == part[node] and math.hypot(*(at[:2] - pose[node, :2])) <= tol
+            ]
+        )
+    return out
+
+
+def carried_arrivals(
+    rows: np.ndarray,
+    odo: np.ndarray,
+    pose: np.ndarray,
+    part: np.ndarray,
+    goal: np.ndarray,
+    goal_part: int,
+    w: int,
+    p: float,
+    q: float,
+    r: float,
+) -> list[np.ndarray | None]:
+    """Per view t (``--carry``): the newest fix of the last w views carried forward, where it
+    lands within r of the goal's place (on its part) and the view's goal score is >= q."""
+    out: list[np.ndarray | None] = []
+    for t in range(len(rows)):
+        newest = next(fixes(rows, odo, pose, w, p, t), None)
+        hit = None
+        if newest is not None and rows[t, 2] >= q and part[newest[0]] == goal_part:
+            at = newest[1]
+            hit = at if math.hypot(*(at[:2] - goal[:2])) <= r else None
+        out.append(hit)
     return out
 
 
@@ -121,6 +152,11 @@ def main() -> None:
     ap.add_argument("--window", type=int, nargs="+", default=[0, 3, 5, 10, 20])
     ap.add_argument("--tol", type=float, nargs="+", default=[0.2, 0.3, 0.5])
     ap.add_argument("--fuse", action="store_true", help="also score homing from the fused pose")
+    ap.add_argument(
+        "--carry",
+        action="store_true",
+        help="also arrive where the newest fix, carried forward, lands near the goal's place",
+    )
     args = ap.parse_args()
     system = load_system(args.checkpoint)
     cfg = run_nav_config(args.run)
@@ -163,37 +199,67 @@ def main() -> None:
             f"dead reckoning against the true relative poses: at most {gap:.2e} m"
         )
         print(f"arrival r {args.r} p {args.p} q {args.q}")
-        print(f"{'variant':<28} successes [95 % CI]  fired saved spoiled  failed: look-alike / not")
-        fuses = [False, True] if args.fuse else [False]
-        for w, tol, fuse in itertools.product(args.window, args.tol, fuses):
-            if w == 0 and (tol != args.tol[0] or fuse):
-                continue  # no window: one row, round 9's arrival
+        print(f"{'variant':<30} successes [95 % CI]  fired saved spoiled  failed: look-alike / not")
+        variants = [("none", 0, 0.0, False)]
+        for w, tol, fuse in itertools.product(args.window, args.tol, [False, True]):
+            if w > 0 and (fuse <= args.fuse):
+                variants.append(("confirm", w, tol, fuse))
+        for w in args.window if args.carry else []:
+            if w > 0:
+                variants.append(("carry", w, 0.0, False))
+        for kind, w, tol, fuse in variants:
             wins = fired = saved = spoiled = alike = other = 0
             for trial, (rows, odo, traj) in zip(trials, data, strict=True):
                 ok = (rows[:, 1] >= args.p) & (rows[:, 2] >= args.q) & (rows[:, 3] <= args.r)
-                conf = confirmations(rows, odo, pose, part, w, args.p, tol) if w else None
-                t = next((t for t in range(len(rows)) if ok[t] and (conf is None or conf[t])), None)
+                conf = (
+                    confirmations(rows, odo, pose, part, w, args.p, tol)
+                    if kind == "confirm"
+                    else None
+                )
+                if kind == "carry":
+                    gn = [x["node"] for x in trial["diagnosis"]["goal_nodes"]]
+                    goal = goal_place(pose, part, gn)
+                    far = carried_arrivals(
+                        rows, odo, pose, part, goal, part[gn[0]], w, args.p, args.q, args.r
+                    )
+                else:
+                    far = [None] * len(rows)
+                t = next(
+                    (
+                        t
+                        for t in range(len(rows))
+                        if (ok[t] and (conf is None or conf[t])) or far[t] is not None
+                    ),
+                    None,
+                )
                 was = bool(trial["success"])
                 if t is None:
                     now = was
                 else:
                     node = int(rows[t, 0])
-                    est = pose[node]
-                    if fuse:
-                        est = fused([est, *conf[t]])
+                    if ok[t] and (conf is None or conf[t]):
+                        est, at = pose[node], truth[node]
+                        if fuse:
+                            est = fused([est, *conf[t]])
+                    else:  # arrived by the carried fix alone
+                        est, at = far[t], None
                     now, _ = outcome(trial, t, est)
                     fired += 1
-                    if not now:
-                        off, _ = pose_error(truth[node], traj[t])
+                    if not now and at is not None:
+                        off, _ = pose_error(at, traj[t])
                         alike += off > LOOKALIKE_M
                         other += off <= LOOKALIKE_M
                 wins += now
                 saved += now and not was
                 spoiled += was and not now
             lo, hi = wilson(wins, len(trials))
-            name = "round 9 (no window)" if w == 0 else f"W {w} tol {tol}{' fused' if fuse else ''}"
+            name = {
+                "none": "round 9 (no window)",
+                "confirm": f"confirm W {w} tol {tol}{' fused' if fuse else ''}",
+                "carry": f"carry W {w}",
+            }[kind]
             print(
-                f"{name:<28} {wins:4d} [{lo:.2f}, {hi:.2f}]  {fired:5d} {saved:5d} {spoiled:7d}"
+                f"{name:<30} {wins:4d} [{lo:.2f}, {hi:.2f}]  {fired:5d} {saved:5d} {spoiled:7d}"
                 f"  {alike:8d} / {other}"
             )
 
