@@ -27,7 +27,7 @@ and must reproduce map_arrive.py's figure for the same r, p, q (a positive contr
 agent's moves are read off the logged trajectory (each step either moves ``step_m`` ahead,
 turns ``turn_deg`` or, blocked, nothing: the room is kinematic), and the carried poses are
 integrated from those nominal moves; the probe prints the largest gap between them and the
-true relative poses (a second control: about 1e-6 m).
+true relative poses (a second control: about 1e-4 m, the logged poses being rounded to 0.1 mm).
 """
 
 from __future__ import annotations
@@ -199,7 +199,10 @@ def main() -> None:
             f"dead reckoning against the true relative poses: at most {gap:.2e} m"
         )
         print(f"arrival r {args.r} p {args.p} q {args.q}")
-        print(f"{'variant':<30} successes [95 % CI]  fired saved spoiled  failed: look-alike / not")
+        print(
+            f"{'variant':<30} successes [95 % CI]  fired saved spoiled  (vs round 9: "
+            "+ -)  failed: look-alike / not"
+        )
         variants = [("none", 0, 0.0, False)]
         for w, tol, fuse in itertools.product(args.window, args.tol, [False, True]):
             if w > 0 and (fuse <= args.fuse):
@@ -207,8 +210,10 @@ def main() -> None:
         for w in args.window if args.carry else []:
             if w > 0:
                 variants.append(("carry", w, 0.0, False))
+        base: list[bool] = []  # round 9's arrival, trial by trial (the first variant)
         for kind, w, tol, fuse in variants:
             wins = fired = saved = spoiled = alike = other = 0
+            ends: list[bool] = []
             for trial, (rows, odo, traj) in zip(trials, data, strict=True):
                 ok = (rows[:, 1] >= args.p) & (rows[:, 2] >= args.q) & (rows[:, 3] <= args.r)
                 conf = (
@@ -252,6 +257,10 @@ def main() -> None:
                 wins += now
                 saved += now and not was
                 spoiled += was and not now
+                ends.append(bool(now))
+            base = base or ends
+            gained = sum(e and not b for e, b in zip(ends, base, strict=True))
+            lost = sum(b and not e for e, b in zip(ends, base, strict=True))
             lo, hi = wilson(wins, len(trials))
             name = {
                 "none": "round 9 (no window)",
@@ -260,7 +269,7 @@ def main() -> None:
             }[kind]
             print(
                 f"{name:<30} {wins:4d} [{lo:.2f}, {hi:.2f}]  {fired:5d} {saved:5d} {spoiled:7d}"
-                f"  {alike:8d} / {other}"
+                f"  {gained:4d} {lost:4d}  {alike:8d} / {other}"
             )
 
 
