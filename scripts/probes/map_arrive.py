@@ -68,6 +68,17 @@ def views(agent, world, trial: dict, goal_view: np.ndarray) -> np.ndarray:
     return np.asarray(rows, np.float64).reshape(-1, 4)
 
 
+def map_agent(checkpoint: Path, run: Path):
+    """(system, the run's nav settings, the nav agent built with them and a map), the agent
+    searching each view afresh (no trial runs)."""
+    system = load_system(checkpoint)
+    cfg = run_nav_config(run)
+    agent = make_nav_agent(system, checkpoint, cfg)
+    assert agent.map_pose is not None, "the run's settings build no map (nav.map_home_max=0)"
+    agent._matched = None  # no trial runs: _matches searches each view afresh
+    return system, cfg, agent
+
+
 def fires(rows: np.ndarray, r: float, p: float, q: float, k: int) -> int | None:
     """The first view where the variant holds on ``k`` views in a row, or None."""
     ok = (rows[:, 1] >= p) & (rows[:, 2] >= q) & (rows[:, 3] <= r)
@@ -92,11 +103,7 @@ def main() -> None:
         "would (re-rendered at the stop view, homed in the room)",
     )
     args = ap.parse_args()
-    system = load_system(args.checkpoint)
-    cfg = run_nav_config(args.run)
-    agent = make_nav_agent(system, args.checkpoint, cfg)
-    assert agent.map_pose is not None, "the run's settings build no map (nav.map_home_max=0)"
-    agent._matched = None  # no trial runs: _matches searches each view afresh
+    system, cfg, agent = map_agent(args.checkpoint, args.run)
     step_m, turn_deg = agent.step_m, agent.turn_deg
     eps, goals_pose, trials = nav_run(args.run, args.episodes)
     ecfg = EvalConfig()

@@ -41,7 +41,6 @@ import numpy as np
 
 from vaimitate.config import EvalConfig
 from vaimitate.data.frames import load_catalog
-from vaimitate.learn.fit import load_system
 from vaimitate.navigate.diagnosis import pose_error
 from vaimitate.navigate.map_home import (
     FORWARD,
@@ -52,14 +51,13 @@ from vaimitate.navigate.map_home import (
     goal_place,
     homing_moves,
 )
-from vaimitate.navigate.nav_build import make_nav_agent
 from vaimitate.navigate.trials import wilson
 from vaimitate.sim.camera import to_model_view
 from vaimitate.sim.world import world_from_description
 
 sys.path.insert(0, str(Path(__file__).parent))
-from common import in_frame, nav_run, run_nav_config, stop_run_parser  # noqa: E402
-from map_arrive import views  # noqa: E402
+from common import in_frame, nav_run, stop_run_parser  # noqa: E402
+from map_arrive import map_agent, views  # noqa: E402
 from map_home import home  # noqa: E402
 
 LOOKALIKE_M = 0.5
@@ -158,11 +156,7 @@ def main() -> None:
         help="also arrive where the newest fix, carried forward, lands near the goal's place",
     )
     args = ap.parse_args()
-    system = load_system(args.checkpoint)
-    cfg = run_nav_config(args.run)
-    agent = make_nav_agent(system, args.checkpoint, cfg)
-    assert agent.map_pose is not None, "the run's settings build no map (nav.map_home_max=0)"
-    agent._matched = None  # no trial runs: _matches searches each view afresh
+    system, cfg, agent = map_agent(args.checkpoint, args.run)
     pose, part = agent.map_pose, agent.map_part
     truth = np.asarray(load_catalog(agent.memory.source).pose)  # the report's only use
     eps, goals_pose, trials = nav_run(args.run, args.episodes)
