@@ -73,7 +73,8 @@ class Stopping:
         if p < cfg.arrive_p:
             return None
         confirmed = self._confirmed(node)
-        self.fixes.append((self.views, self.odo.copy(), node))  # a fix for the views to come
+        # after the check: a fix for the views to come (a view must not confirm itself)
+        self.fixes.append((self.views, self.odo.copy(), node))
         if self.goal_p[0] < cfg.arrive_goal_p or not confirmed:
             return None
         return self._plan(node, arriving=True)
