@@ -198,3 +198,12 @@ def test_arrival_waits_for_a_fix_its_dead_reckoning_confirms(
     agent.cfg = NavConfig(map_home_max=0.0, arrive_m=0.7, stop_p=1.0)  # off: b arrives at once
     a, b, far = trial()
     assert seen(b, False) == [FORWARD] * 4
+    # arrive_fuse: the homing starts from the mean of b's pose and the fix carried to it
+    for fuse, ahead in ((False, 2), (True, 3)):
+        agent.cfg = NavConfig(
+            map_home_max=0.0, arrive_m=0.7, stop_p=1.0, arrive_confirm=3, arrive_fuse=fuse
+        )
+        a, b, far = trial()
+        agent.map_pose[b] = [0.3, 0.0, 0.0]  # a, carried 0.1 m ahead, lands 0.2 m short of b
+        assert seen(a, False) is None
+        assert seen(b, True) == [FORWARD] * ahead  # from 0.3 m or from 0.2 m to 0.5 m

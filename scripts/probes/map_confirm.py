@@ -50,6 +50,7 @@ from vaimitate.navigate.map_home import (
     dead_reckon,
     goal_place,
     homing_moves,
+    mean_pose,
 )
 from vaimitate.navigate.trials import wilson
 from vaimitate.sim.camera import to_model_view
@@ -78,12 +79,6 @@ def moves_odometry(traj: np.ndarray, step_m: float, turn_deg: float) -> np.ndarr
     return out
 
 
-def fused(poses: list[np.ndarray]) -> np.ndarray:
-    """(3,) poses -> (3,) their mean position and circular mean heading."""
-    a = np.asarray(poses)
-    return np.r_[a[:, :2].mean(0), math.atan2(np.sin(a[:, 2]).mean(), np.cos(a[:, 2]).mean())]
-
-
 def fixes(rows: np.ndarray, odo: np.ndarray, pose: np.ndarray, w: int, p: float, t: int):
     """The fixes of views t-w .. t-1 (best node with P >= p), newest first, each as (its node,
     its map pose carried forward to view t)."""
@@ -103,7 +98,7 @@ def confirmations(
     tol: float,
 ) -> list[list[np.ndarray]]:
     """Per view t: the carried map poses of the confirming fixes (``fixes`` on t's part of the
-    map, carried within ``tol`` of t's best node), as the agent's ``_confirmed`` asks."""
+    map, carried within ``tol`` of t's best node), as the agent's ``_confirming`` finds them."""
     out = []
     for t in range(len(rows)):
         node = int(rows[t, 0])
@@ -239,7 +234,7 @@ def main() -> None:
                     if ok[t] and (conf is None or conf[t]):
                         est, at = pose[node], truth[node]
                         if fuse:
-                            est = fused([est, *conf[t]])
+                            est = mean_pose([est, *conf[t]])
                     else:  # arrived by the carried fix alone
                         est, at = far[t], None
                     now, _ = outcome(trial, t, est)

@@ -122,6 +122,10 @@ class NavConfig:
     on the map (round 10; navigate/stopping.py, scripts/probes/map_confirm.py). 0: off ..."""
     arrive_confirm_m: float = 0.3
     """... the confirming fix's tolerance in metres"""
+    arrive_fuse: bool = False
+    """with ``arrive_confirm``: home from the mean pose of the view's best node and its
+    confirming fixes, carried forward (round 11), not from the node alone (no effect without
+    ``arrive_confirm``: there are no fixes)"""
     replay: int = 5
     """execute=replay: recorded actions replayed before localising again; execute=macro:
     forward moves in a chunk"""

@@ -18,7 +18,8 @@ place: the trials that passed through the region without stopping.
 
 ``arrive_confirm`` > 0 (round 10) asks arrival for a second opinion from the agent's own dead
 reckoning (``dead_reckon``): an earlier confident match, carried forward by the moves since
-(``carry``), has to land near the view's best node on the map.
+(``carry``), has to land near the view's best node on the map; with ``arrive_fuse`` (round 11)
+the homing starts from ``mean_pose`` of that node and the confirming fixes, not from the node.
 
 ``homing_moves`` plans the moves from the estimate (each move does what it should: the room is
 kinematic); the agent runs them and stops early where a forward move is blocked.
@@ -98,6 +99,12 @@ def carry(fix: np.ndarray, odo_then: np.ndarray, odo_now: np.ndarray) -> np.ndar
     return np.array([fix[0] + c * ahead - s * left, fix[1] + s * ahead + c * left, fix[2] + turn])
 
 
+def mean_pose(poses: list[np.ndarray]) -> np.ndarray:
+    """(3,) [x, y, yaw] map poses -> (3,) their mean position and circular mean heading."""
+    a = np.asarray(poses, np.float64)
+    return np.r_[a[:, :2].mean(0), math.atan2(np.sin(a[:, 2]).mean(), np.cos(a[:, 2]).mean())]
+
+
 def plan_home(
     pose: np.ndarray,
     part: np.ndarray,
@@ -107,6 +114,7 @@ def plan_home(
     step_m: float,
     turn_deg: float,
     arriving: bool = False,
+    start: np.ndarray | None = None,
 ) -> list[int] | None:
     """pose: (F, 3) the map, part: (F,) its connected sets, node: the view's best node -> the
     moves home (``homing_moves``; [] when there already: STOP), or None: no homing here.
@@ -116,7 +124,9 @@ def plan_home(
     than ``map_home_min``, with ``map_home_turn``, only the turns to the goal's heading (round 9:
     the region asks 45°, and stops 0.4 m from the goal failed by a few degrees).
     Before it (``arriving``): None (drive on) unless ``arrive_m`` > 0 and the map puts the
-    goal's place within ``arrive_m`` on the node's part."""
+    goal's place within ``arrive_m`` on the node's part. ``start``: (3,) where the homing
+    starts on the map (``arrive_fuse``), the node's pose when None; the tests above use the
+    node's."""
     if (arriving and cfg.arrive_m <= 0) or part[node] != part[goal_nodes[0]]:
         return None
     goal = goal_place(pose, part, goal_nodes)
@@ -127,4 +137,5 @@ def plan_home(
         return homing_moves(pose[node], goal, step_m, turn_deg, math.inf)
     else:
         near = cfg.map_home_min < dist < cfg.map_home_max
-    return homing_moves(pose[node], goal, step_m, turn_deg, cfg.map_home_tol) if near else None
+    start = pose[node] if start is None else start
+    return homing_moves(start, goal, step_m, turn_deg, cfg.map_home_tol) if near else None

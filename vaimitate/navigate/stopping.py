@@ -15,7 +15,9 @@ Per view, before the agent acts (``_finish``):
    node sure enough (``arrive_p``, ``arrive_goal_p``) and within ``arrive_m`` of the goal's
    place on the map; the agent homes from there and stops. With ``arrive_confirm`` > 0 (round
    10) an earlier confident match, carried forward by the agent's dead reckoning (``odo``,
-   NavAgent.act), must also land within ``arrive_confirm_m`` of that node.
+   NavAgent.act), must also land within ``arrive_confirm_m`` of that node; with
+   ``arrive_fuse`` (round 11) the homing starts from the mean of that node's pose and the
+   confirming fixes' carried poses.
 
 While homing (``_home_step``) the views are only scored for the trace; a blocked forward move
 ends the homing with STOP. The moves themselves are map_home.py's.
@@ -27,7 +29,7 @@ import numpy as np
 
 from vaimitate.learn.odometry import FORWARD
 from vaimitate.navigate.agents import STOP
-from vaimitate.navigate.map_home import carry, plan_home
+from vaimitate.navigate.map_home import carry, mean_pose, plan_home
 
 STOP_SCORES = ("near", "reach")
 """nav.stop_score -> the index in ``goal_p``"""
@@ -72,30 +74,33 @@ class Stopping:
         node, p = self._best(u)
         if p < cfg.arrive_p:
             return None
-        confirmed = self._confirmed(node)
+        fixes = self._confirming(node)
         # after the check: a fix for the views to come (a view must not confirm itself)
         self.fixes.append((self.views, self.odo.copy(), node))
-        if self.goal_p[0] < cfg.arrive_goal_p or not confirmed:
+        if self.goal_p[0] < cfg.arrive_goal_p or fixes is None:
             return None
-        return self._plan(node, arriving=True)
+        start = mean_pose([self.map_pose[node], *fixes]) if cfg.arrive_fuse else None
+        return self._plan(node, arriving=True, start=start)
 
-    def _confirmed(self, node: int) -> bool:
-        """``arrive_confirm`` > 0: one of the fixes of the last ``arrive_confirm`` views,
-        carried forward by the moves since, lands within ``arrive_confirm_m`` of ``node`` on
-        the map (True when off)."""
+    def _confirming(self, node: int) -> list[np.ndarray] | None:
+        """``arrive_confirm`` > 0: the fixes of the last ``arrive_confirm`` views on ``node``'s
+        part of the map which, carried forward by the moves since, land within
+        ``arrive_confirm_m`` of it, as (3,) map poses, newest first; None: no such fix, not
+        confirmed ([] when off)."""
         cfg, pose, part = self.cfg, self.map_pose, self.map_part
         if cfg.arrive_confirm <= 0:
-            return True
+            return []
+        found = []
         for view, odo, fix in reversed(self.fixes):
             if view < self.views - cfg.arrive_confirm:
                 break
             if part[fix] == part[node]:
                 at = carry(pose[fix], odo, self.odo)
                 if np.hypot(*(at[:2] - pose[node, :2])) <= cfg.arrive_confirm_m:
-                    return True
-        return False
+                    found.append(at)
+        return found or None
 
-    def _plan(self, node: int, arriving: bool) -> list[int] | None:
+    def _plan(self, node: int, arriving: bool, start: np.ndarray | None = None) -> list[int] | None:
         return plan_home(
             self.map_pose,
             self.map_part,
@@ -105,6 +110,7 @@ class Stopping:
             self.step_m,
             self.turn_deg,
             arriving,
+            start,
         )
 
     def _start_home(self, moves: list[int]) -> int:
