@@ -25,6 +25,7 @@ here: the agent reads views, the map and its moves.
 
 from __future__ import annotations
 
+import itertools
 import math
 import sys
 from pathlib import Path
@@ -35,6 +36,7 @@ from vaimitate.config import EvalConfig
 from vaimitate.data.frames import load_catalog
 from vaimitate.navigate.diagnosis import pose_error
 from vaimitate.navigate.map_home import goal_place, homing_moves
+from vaimitate.navigate.trials import wilson
 from vaimitate.sim.camera import to_model_view
 from vaimitate.sim.world import world_from_description
 
@@ -75,39 +77,82 @@ def split(
     }
 
 
+def place_k(pose: np.ndarray, part: np.ndarray, gn: list[int], k: int) -> np.ndarray:
+    """The goal's map place from its best k nodes (0: all of them, as goal_place)."""
+    return goal_place(pose, part, gn[:k] if k > 0 else gn)
+
+
 def main() -> None:
     ap = stop_run_parser(__doc__)
     ap.add_argument("--r", type=float, default=0.5, help="nav.arrive_m")
     ap.add_argument("--p", type=float, default=0.5, help="nav.arrive_p")
     ap.add_argument("--q", type=float, default=0.1, help="nav.arrive_goal_p")
+    ap.add_argument(
+        "--home-tol",
+        type=float,
+        nargs="+",
+        default=[],
+        help="also score arrival's homing to within these (m), the run's map_home_tol first",
+    )
+    ap.add_argument(
+        "--goal-k",
+        type=int,
+        nargs="+",
+        default=[0],
+        help="... and the goal's place from its best k nodes (0: all, as now), where arrival "
+        "fires (within r of it) and where it homes",
+    )
     args = ap.parse_args()
     system, cfg, agent = map_agent(args.checkpoint, args.run)
     pose, part = agent.map_pose, agent.map_part
     truth = np.asarray(load_catalog(agent.memory.source).pose, np.float64)  # the report's only use
     eps, goals_pose, trials = nav_run(args.run, args.episodes)
     ecfg = EvalConfig()
-    rows_out, gap = [], 0.0
+    rows_out, gap, scored = [], 0.0, []
     with world_from_description(system.env) as world:
+
+        def homed(trial: dict, t: int, node: int, place: np.ndarray, tol: float):
+            """Arrival's homing run in the room from view t: (success, end pose)."""
+            moves = homing_moves(pose[node], place, agent.step_m, agent.turn_deg, tol)
+            world.robot.set_pose(*trial["trajectory"][t])
+            taken = home(world, moves)
+            end = np.asarray(world.pose, np.float64)
+            m, deg = pose_error(end[None], goals_pose[trial["episode"]])
+            ok = m[0] <= ecfg.success_m and deg[0] <= ecfg.success_deg
+            return bool(ok and t + taken < ecfg.max_steps), end
+
         for trial in trials:
             ep, goal = eps[trial["episode"]], goals_pose[trial["episode"]]
             goal_view = world.camera.render(*ep.goal)
             g = goal_view if agent.reads_rgb else to_model_view(goal_view[None])[0]
             rows = views(agent, world, trial, g)
+            gn = [x["node"] for x in trial["diagnosis"]["goal_nodes"]]
+            grid = {}
+            for k, tol in itertools.product(args.goal_k, args.home_tol or [cfg.map_home_tol]):
+                place = place_k(pose, part, gn, k)
+                near = rows.copy()
+                nodes = rows[:, 0].astype(int)
+                near[:, 3] = np.where(
+                    part[nodes] == part[gn[0]],
+                    np.hypot(*(pose[nodes, :2] - place[:2]).T),
+                    np.inf,
+                )
+                tk = fires(near, args.r, args.p, args.q, 1)
+                grid[k, tol] = (
+                    bool(trial["success"])
+                    if tk is None
+                    else homed(trial, tk, int(rows[tk, 0]), place, tol)[0]
+                )
+            scored.append(grid)
             t = fires(rows, args.r, args.p, args.q, 1)
             if t is None:
                 continue
-            gn = [x["node"] for x in trial["diagnosis"]["goal_nodes"]]
             node, place = int(rows[t, 0]), goal_place(pose, part, gn)
             same = np.asarray(gn)[part[gn] == part[gn[0]]]
             true_place = np.r_[np.median(truth[same, :2], 0), truth[gn[0], 2]]
-            moves = homing_moves(pose[node], place, agent.step_m, agent.turn_deg, cfg.map_home_tol)
             robot = np.asarray(trial["trajectory"][t], np.float64)
-            world.robot.set_pose(*robot)
-            taken = home(world, moves)
-            end = np.asarray(world.pose, np.float64)
+            ok, end = homed(trial, t, node, place, cfg.map_home_tol)
             m, deg = pose_error(end[None], goal)
-            ok = m[0] <= ecfg.success_m and deg[0] <= ecfg.success_deg
-            ok = bool(ok and t + taken < ecfg.max_steps)
             parts = split(robot, truth[node], pose[node], place, true_place, goal, end)
             gap = max(gap, float(np.abs(sum(parts.values()) - (end[:2] - goal[:2])).max()))
             node_off = float(np.hypot(*(truth[node, :2] - robot[:2])))
@@ -115,6 +160,15 @@ def main() -> None:
                 math.degrees((truth[node, 2] - robot[2] + math.pi) % (2 * math.pi) - math.pi)
             )
             rows_out.append((trial["episode"], t, ok, m[0], deg[0], node_off, yaw_off, parts))
+    print("successes by the goal's place (best k nodes; 0: all) and arrival's homing tolerance:")
+    for key in scored[0]:
+        wins = sum(g[key] for g in scored)
+        lo, hi = wilson(wins, len(scored))
+        gained = sum(g[key] and not g[next(iter(g))] for g in scored)
+        lost = sum(g[next(iter(g))] and not g[key] for g in scored)
+        print(
+            f"  k {key[0]} tol {key[1]}: {wins} [{lo:.2f}, {hi:.2f}] vs the first +{gained} -{lost}"
+        )
     print(
         f"{args.run}: arrival fired in {len(rows_out)} of {len(trials)} trials; the parts' sum "
         f"against the measured end: at most {gap:.1e} m"
