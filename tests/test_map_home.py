@@ -91,6 +91,15 @@ def test_arrival_homes_only_near_the_goals_place_on_its_part_of_the_map() -> Non
     assert plan_home(pose, part, 1, goal, cfg, 0.1, 15.0, True) == []  # there already: STOP
     off = NavConfig(arrive_m=0.0)
     assert plan_home(pose, part, 0, goal, off, 0.1, 15.0, True) is None
+    # round 12: the goal's place from its best k nodes, and the homing's own tolerance
+    pose = np.array([[0, 0, 0], [0.6, 0, 0], [1.6, 0, 0], [1.6, 0, 0]], float)
+    part, goal = np.zeros(4, np.int64), [1, 2, 3]  # all three: (1.6, 0); the best one: (0.6, 0)
+    assert plan_home(pose, part, 0, goal, cfg, 0.1, 15.0, True) is None  # 1.6 m: drive on
+    for tol, ahead in ((0.15, 5), (0.35, 3)):
+        best = NavConfig(arrive_m=0.7, arrive_goal_k=1, arrive_tol=tol)
+        assert plan_home(pose, part, 0, goal, best, 0.1, 15.0, True) == [FORWARD] * ahead
+    # the stop's homing keeps all of them and map_home_tol (1.6 m is past map_home_max)
+    assert plan_home(pose, part, 0, goal, best, 0.1, 15.0, False) is None
 
 
 def test_the_agent_homes_where_the_map_says_it_has_arrived(

@@ -272,6 +272,8 @@ def test_bad_nav_and_reach_settings_are_one_line(
         "nav.arrive_goal_p=-0.1",
         "nav.arrive_confirm=-1",
         "nav.arrive_confirm_m=-0.3",
+        "nav.arrive_goal_k=-1",
+        "nav.arrive_tol=0",
     ):
         res = runner.invoke(
             app,

@@ -115,6 +115,12 @@ class NavConfig:
     """... when the head's P(same place) of the view and that node is at least this ..."""
     arrive_goal_p: float = 0.1
     """... and its P(same place) of the view and the goal view at least this"""
+    arrive_goal_k: int = 0
+    """> 0: arrival takes the goal's place from its best this many nodes (their median
+    position), both where it fires and where it homes; 0: all the goal's nodes, as round 9"""
+    arrive_tol: float = 0.2
+    """arrival's homing drives to within this of the goal's place (``map_home_tol`` is the
+    stop's; 0.2 as round 9)"""
     arrive_confirm: int = 0
     """> 0: arrival also asks for a confirming fix among the last this many views: one whose
     best node (P >= ``arrive_p``, the same part of the map), carried forward by the agent's own

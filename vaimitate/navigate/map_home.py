@@ -124,18 +124,20 @@ def plan_home(
     than ``map_home_min``, with ``map_home_turn``, only the turns to the goal's heading (round 9:
     the region asks 45°, and stops 0.4 m from the goal failed by a few degrees).
     Before it (``arriving``): None (drive on) unless ``arrive_m`` > 0 and the map puts the
-    goal's place within ``arrive_m`` on the node's part. ``start``: (3,) where the homing
-    starts on the map (``arrive_fuse``), the node's pose when None; the tests above use the
-    node's."""
+    goal's place within ``arrive_m`` on the node's part; there the goal's place is that of its
+    best ``arrive_goal_k`` nodes (0: all) and the homing stops within ``arrive_tol`` (round 12).
+    ``start``: (3,) where the homing starts on the map (``arrive_fuse``), the node's pose when
+    None; the tests above use the node's."""
     if (arriving and cfg.arrive_m <= 0) or part[node] != part[goal_nodes[0]]:
         return None
-    goal = goal_place(pose, part, goal_nodes)
+    k = cfg.arrive_goal_k if arriving else 0
+    goal = goal_place(pose, part, goal_nodes[:k] if k > 0 else goal_nodes)
     dist = float(np.hypot(*(goal[:2] - pose[node, :2])))
+    start = pose[node] if start is None else start
     if arriving:
         near = dist <= cfg.arrive_m
-    elif cfg.map_home_turn and dist <= cfg.map_home_min:  # inside already: face the goal's way
+        return homing_moves(start, goal, step_m, turn_deg, cfg.arrive_tol) if near else None
+    if cfg.map_home_turn and dist <= cfg.map_home_min:  # inside already: face the goal's way
         return homing_moves(pose[node], goal, step_m, turn_deg, math.inf)
-    else:
-        near = cfg.map_home_min < dist < cfg.map_home_max
-    start = pose[node] if start is None else start
+    near = cfg.map_home_min < dist < cfg.map_home_max
     return homing_moves(start, goal, step_m, turn_deg, cfg.map_home_tol) if near else None

@@ -101,9 +101,12 @@ def check_nav_config(cfg: NavConfig) -> None:
         "arrive_m",
         "arrive_confirm",
         "arrive_confirm_m",
+        "arrive_goal_k",
     )
     if min(getattr(cfg, k) for k in nonneg) < 0 or cfg.closure_cost <= 0:
         raise ConfigError(f"nav.{', nav.'.join(nonneg)} must be >= 0 and nav.closure_cost positive")
+    if cfg.arrive_tol <= 0:
+        raise ConfigError(f"nav.arrive_tol must be positive (metres), got {cfg.arrive_tol}")
     if 0 < cfg.map_home_max <= cfg.map_home_min:
         raise ConfigError(
             f"nav.map_home_max ({cfg.map_home_max}) must be above nav.map_home_min "
