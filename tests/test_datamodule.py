@@ -11,7 +11,13 @@ import pytest
 import torch
 
 from vaimitate.config import FitConfig
-from vaimitate.data.datamodule import WindowDataModule, segment_spans, split_segments, window_starts
+from vaimitate.data.datamodule import (
+    WindowDataModule,
+    fewest_windows,
+    segment_spans,
+    split_segments,
+    window_starts,
+)
 from vaimitate.data.frames import load_catalog
 from vaimitate.data.manifest import write_manifest
 from vaimitate.data.validate import DatasetError
@@ -95,6 +101,22 @@ def test_bad_datasets_are_clear_errors(tmp_path: Path, tiny_dataset: Path) -> No
         WindowDataModule(tiny_dataset, dataclasses.replace(CFG, in_memory="sometimes"))
     with pytest.raises(ValueError, match="unknown goal 'random'"):
         WindowDataModule(tiny_dataset, dataclasses.replace(CFG, goal="random"))
+
+
+def test_the_fewest_windows_are_those_of_the_worst_offset() -> None:
+    """The size check counts the windows the unluckiest random offset leaves (an epoch with
+    fewer windows than a batch trains nothing), checked against every offset by brute force."""
+    T, rng = 20, np.random.default_rng(0)
+    spans = np.stack([np.arange(9) * 1000, [12, 20, 21, 39, 40, 41, 59, 60, 176]], 1)
+    worst = 0
+    for n in spans[:, 1]:
+        counts = [len(range(off, n - T + 1, T)) for off in range(min(T, max(n - T + 1, 1)))]
+        worst += min(counts) if n >= T else 0
+    # by hand, span by span: 0, 1, 1, 1, 1 (40 at offset 1), 1, 2, 2, 7 (176 at offset 19)
+    assert fewest_windows(spans, T) == worst == 16
+    assert len(window_starts(spans, T, None)) == 20  # offset 0: 0, 1, 1, 1, 2, 2, 2, 3, 8
+    for _ in range(50):  # no random offset gives fewer
+        assert len(window_starts(spans, T, rng)) >= worst
 
 
 def test_fingerprint_changes_with_the_data(tiny_dataset: Path, dataset_copy: Path) -> None:

@@ -76,6 +76,14 @@ def window_starts(spans: np.ndarray, T: int, rng: np.random.Generator | None) ->
     return np.concatenate(out) if out else np.zeros(0, dtype=np.int64)
 
 
+def fewest_windows(spans: np.ndarray, T: int) -> int:
+    """The fewest windows ``window_starts`` can give with a random offset (the worst offset in
+    every span): the training epoch's size when the offsets are unlucky."""
+    n = spans[:, 1][spans[:, 1] >= T]
+    worst = np.minimum(T, n - T + 1) - 1
+    return int(((n - T - worst) // T + 1).sum())
+
+
 class WindowDataset(Dataset):
     """Windows at given start frames; items are unbatched ``Window`` tuples."""
 
@@ -139,7 +147,9 @@ class WindowDataModule(L.LightningDataModule):
         self.train_seg, self.val_seg = split_segments(len(spans), cfg.val_fraction, cfg.seed)
         self.train_spans, self.val_spans = spans[self.train_seg], spans[self.val_seg]
         T, B = cfg.window, cfg.batch_size
-        if len(window_starts(self.train_spans, T, None)) < B:
+        # the worst random offset, not offset 0: an epoch with fewer windows than a batch has
+        # no batch at all (drop_last), and Lightning then trains nothing and saves nothing
+        if fewest_windows(self.train_spans, T) < B:
             raise DatasetError(
                 f"{self.folder}: too small for one batch of {B} windows of {T} steps in the "
                 f"training split (longest segment: {int(spans[:, 1].max())} transitions)"

@@ -30,7 +30,7 @@ from lightning.pytorch.callbacks import ModelCheckpoint, ProgressBar
 from lightning.pytorch.loggers import CSVLogger
 
 from vaimitate.config import FitConfig, from_dict, to_dict
-from vaimitate.data.datamodule import WindowDataModule, window_starts
+from vaimitate.data.datamodule import WindowDataModule, fewest_windows
 from vaimitate.data.frames import load_catalog
 from vaimitate.learn.progress import progress_callbacks, quiet
 from vaimitate.learn.reach import check_reach_config
@@ -241,9 +241,7 @@ def _fewest_batches(dm: WindowDataModule, cfg: FitConfig) -> int:
     fit logs every min(log_every, this) steps: Lightning warns of an epoch shorter than the
     logging interval (small data), and the system's metric updates follow cfg.log_every.
     """
-    most = len(window_starts(dm.train_spans, cfg.window, None))  # offset 0 in every segment
-    # a random offset costs a segment at most one window
-    fewest = (most - int((dm.train_spans[:, 1] >= cfg.window).sum())) // cfg.batch_size
+    fewest = fewest_windows(dm.train_spans, cfg.window) // cfg.batch_size
     limit = cfg.limit_train_batches
     fewest = min(fewest, int(limit)) if limit > 1 else int(fewest * limit)
     return max(1, fewest)
