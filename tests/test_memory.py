@@ -8,12 +8,13 @@ import shutil
 from pathlib import Path
 
 import numpy as np
+import torch
 from typer.testing import CliRunner
 
 from vaimitate.cli import app
 from vaimitate.config import NavConfig
 from vaimitate.learn.fit import load_system
-from vaimitate.navigate.memory import SAME_PLACE, TopoMemory, mutual_neighbours
+from vaimitate.navigate.memory import SAME_PLACE, TopoMemory, mutual_neighbours, top_k_blocked
 from vaimitate.navigate.nav_build import make_nav_agent
 
 runner = CliRunner()
@@ -78,6 +79,44 @@ def test_mutual_neighbours_mask_only_the_diagonal_band_in_every_chunk() -> None:
     for chunk in (1, 7, 16, 97, 200):
         got = mutual_neighbours(feats, segment, 4, 1.5, 8, chunk=chunk)
         assert {(int(a), int(b)) for a, b in got} == want, chunk
+
+
+def test_the_blocked_top_k_gives_the_top_k_values() -> None:
+    """Every shape: fewer blocks than k (the plain path), columns past the last whole block,
+    ties (rounded values), the maxima crowded into one block."""
+    rng = np.random.default_rng(5)
+    for c, f, k, block in ((3, 50, 4, 64), (7, 1000, 5, 64), (4, 333, 3, 16), (5, 256, 8, 8)):
+        x = torch.from_numpy(rng.normal(size=(c, f)).astype(np.float32))
+        x[1] = torch.round(x[1] * 2) / 2  # many ties
+        x[2, 40:48] = 10 + torch.arange(8.0)  # the largest side by side in one block
+        idx, val = top_k_blocked(x, k, block)
+        want = x.topk(k, dim=1).values
+        assert torch.equal(val, want), (c, f, k, block)
+        assert torch.equal(x.gather(1, idx), val)  # the indices hold those values
+        assert (idx[:, None] != idx[:, :, None]).sum() == c * k * (k - 1)  # distinct columns
+
+
+def test_mutual_neighbours_on_blocks_match_the_full_matrix() -> None:
+    """Enough frames for the blocked top-k (F > k * 64) and a threshold under sqrt 2."""
+    rng = np.random.default_rng(4)
+    feats = rng.normal(size=(700, 8)).astype(np.float32)
+    feats[300:420] = feats[:120] + 0.05 * rng.normal(size=(120, 8)).astype(np.float32)
+    feats /= np.linalg.norm(feats, axis=1, keepdims=True)
+    segment = np.repeat(np.arange(7), 100)
+    cos = feats @ feats.T
+    i, j = np.meshgrid(np.arange(700), np.arange(700), indexing="ij")
+    cos[(segment[i] == segment[j]) & (np.abs(i - j) < 10)] = -2.0
+    knn = np.argsort(-cos, axis=1, kind="stable")[:, :5]
+    dist = np.sqrt(np.clip(2 - 2 * np.take_along_axis(cos, knn, 1), 0, None))
+    want = {
+        (a, int(b))
+        for a in range(700)
+        for b, d in zip(knn[a], dist[a], strict=True)
+        if d < 0.5 and a < b and a in knn[b]
+    }
+    assert len(want) > 50
+    got = mutual_neighbours(feats, segment, 5, 0.5, 10, chunk=128)
+    assert {(int(a), int(b)) for a, b in got} == want
 
 
 def test_the_nav_agent_reads_the_fit_data_or_says_which_to_pass(

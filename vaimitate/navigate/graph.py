@@ -43,17 +43,21 @@ def offset_scores(
     scorer: HeadScore, u: np.ndarray, segment: np.ndarray, pairs: np.ndarray, window: int
 ) -> np.ndarray:
     """(C, 2) pairs -> (C, 2 window + 1) P(reachable) of the aligned pairs (i + o, j + o), o in
-    -window..window; NaN where an offset leaves either segment (o = 0 never does)."""
+    -window..window; NaN where an offset leaves either segment (o = 0 never does).
+
+    Candidates come in runs along a revisit ((i, j), (i + 1, j + 1), ...), so most aligned pairs
+    recur at other offsets of other candidates: each distinct one is scored once."""
     n = len(u)
-    scores = np.full((len(pairs), 2 * window + 1), np.nan, np.float32)
-    for c, o in enumerate(range(-window, window + 1)):
-        i, j = pairs[:, 0] + o, pairs[:, 1] + o
-        ok = (i >= 0) & (j < n) & (i < n) & (j >= 0)
-        ok[ok] &= (segment[i[ok]] == segment[pairs[ok, 0]]) & (
-            segment[j[ok]] == segment[pairs[ok, 1]]
-        )
-        if ok.any():
-            scores[ok, c] = both_ways(scorer.reach, u[i[ok]], u[j[ok]])
+    offsets = np.arange(-window, window + 1)
+    i, j = pairs[:, :1] + offsets, pairs[:, 1:] + offsets  # (C, 2 window + 1) each
+    ok = (i >= 0) & (j < n) & (i < n) & (j >= 0)
+    ok[ok] &= (segment[i[ok]] == segment[np.broadcast_to(pairs[:, :1], i.shape)[ok]]) & (
+        segment[j[ok]] == segment[np.broadcast_to(pairs[:, 1:], j.shape)[ok]]
+    )
+    scores = np.full(i.shape, np.nan, np.float32)
+    if ok.any():
+        key, where = np.unique(i[ok] * n + j[ok], return_inverse=True)
+        scores[ok] = scorer.over(u).reach(key // n, key % n)[where]
     return scores
 
 
@@ -70,24 +74,10 @@ def verified_closures(
 ) -> tuple[np.ndarray, np.ndarray]:
     """Steps 1-4 of the module docstring -> (E, 2) pairs i < j, (E,) their verified scores."""
     pairs = mutual_neighbours(u, segment, cfg.candidates, cfg.closure_dist, cfg.min_gap)
-    keep = np.zeros(len(pairs), bool)
-    score = np.zeros(len(pairs), np.float32)
-    for lo in range(0, len(pairs), 65536):  # the head in batches: bounded memory
-        p = pairs[lo : lo + 65536]
-        s = both_ways(scorer.near, u[p[:, 0]], u[p[:, 1]])
-        keep[lo : lo + len(p)] = s >= cfg.closure_p
-        score[lo : lo + len(p)] = s
+    score = scorer.over(u).near(pairs[:, 0], pairs[:, 1])  # both orders, batched by the head
+    keep = score >= cfg.closure_p
     pairs, score = pairs[keep], score[keep]
-    checked = (
-        np.concatenate(
-            [
-                verify(scorer, u, segment, pairs[lo : lo + 65536], cfg.window)
-                for lo in range(0, len(pairs), 65536)
-            ]
-        )
-        if len(pairs)
-        else np.zeros(0, np.float32)
-    )
+    checked = verify(scorer, u, segment, pairs, cfg.window)  # the head batches its own pairs
     ok = checked >= cfg.closure_p
     pairs, checked = pairs[ok], np.minimum(checked[ok], score[ok])
     best = np.argsort(-checked, kind="stable")

@@ -51,6 +51,70 @@ class HeadScore:
         """(N, D), (N, D) -> (N, 4) logits of the first action from i toward j."""
         return self.heads.controller(_t(ui), _t(uj)).float().numpy()
 
+    def over(self, u: Array) -> FramePairs:
+        """Both-ways scores of pairs among the frames u (F, D), by index (the graph's closures)."""
+        return HeadPairs(self.heads, u)
+
+
+class FramePairs:
+    """Both-ways scores of pairs of frames by index: the mean of score(i, j) and score(j, i),
+    since a closure has no order. The plain path calls the scorer on the pair's features."""
+
+    def __init__(self, scorer: HeadScore, u: Array):
+        self.scorer, self.u = scorer, u
+
+    def near(self, i: Array, j: Array) -> Array:
+        """(N,), (N,) frame indices -> (N,) P(the same place), both orders averaged."""
+        ui, uj = self.u[i], self.u[j]
+        return 0.5 * (self.scorer.near(ui, uj) + self.scorer.near(uj, ui))
+
+    def reach(self, i: Array, j: Array) -> Array:
+        """(N,), (N,) frame indices -> (N,) P(reachable), both orders averaged."""
+        ui, uj = self.u[i], self.u[j]
+        return 0.5 * (self.scorer.reach(ui, uj) + self.scorer.reach(uj, ui))
+
+
+class HeadPairs(FramePairs):
+    """The reach head on pairs by index, both orders at once. Its first layer reads
+    [u_i, u_j, u_i * u_j, |u_i - u_j|]: the parts of u_i and u_j alone are computed once per
+    frame (F x H), and the symmetric half once per pair for both orders. That is 2.5x fewer
+    multiply-adds than two calls on the features; the graph build scores about a million pairs
+    (bench/bench_nav.py). The sums round differently from the plain path, by about 1e-7."""
+
+    BATCH = 65536
+
+    def __init__(self, heads: PairHeads, u: Array):
+        self.x = _t(u)
+        first, d = heads.reach.net[0], self.x.shape[1]
+        with torch.no_grad():
+            self.as_i = self.x @ first.weight[:, :d].T  # (F, H): u's part as the first frame
+            self.as_j = self.x @ first.weight[:, d : 2 * d].T  # (F, H): as the second
+        self.sym, self.bias, self.rest = first.weight[:, 2 * d :], first.bias, heads.reach.net[1:]
+
+    @torch.no_grad()
+    def _probs(self, i: Array, j: Array) -> torch.Tensor:
+        """-> (N, 4) gap-bin probabilities of (i, j) and of (j, i), averaged."""
+        ti, tj = torch.from_numpy(np.asarray(i)), torch.from_numpy(np.asarray(j))
+        ui, uj = self.x[ti], self.x[tj]
+        sym = torch.addmm(self.bias, torch.cat([ui * uj, (ui - uj).abs()], -1), self.sym.T)
+        pre = torch.cat([sym + self.as_i[ti] + self.as_j[tj], sym + self.as_i[tj] + self.as_j[ti]])
+        p = self.rest(pre).float().softmax(-1)
+        return 0.5 * (p[: len(ti)] + p[len(ti) :])
+
+    def _bins(self, i: Array, j: Array, upto: int) -> Array:
+        """P(gap bin <= upto), in batches: bounded memory however many pairs."""
+        out = [
+            self._probs(i[lo : lo + self.BATCH], j[lo : lo + self.BATCH])[:, : upto + 1].sum(1)
+            for lo in range(0, len(i), self.BATCH)
+        ]
+        return torch.cat(out).numpy() if out else np.zeros(0, np.float32)
+
+    def near(self, i: Array, j: Array) -> Array:
+        return self._bins(i, j, 0)
+
+    def reach(self, i: Array, j: Array) -> Array:
+        return self._bins(i, j, 1)
+
 
 class FeatureScore(HeadScore):
     """Scores from unit feature distance (see the module docstring)."""
@@ -76,6 +140,9 @@ class FeatureScore(HeadScore):
 
     def reach(self, ui: Array, uj: Array) -> Array:
         return self._p(ui, uj, 1.5 * self.threshold)
+
+    def over(self, u: Array) -> FramePairs:
+        return FramePairs(self, u)
 
 
 SCORES: dict[str, Callable[..., HeadScore | FeatureScore]] = {
