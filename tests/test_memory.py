@@ -56,6 +56,24 @@ def test_mutual_neighbours_skip_own_segment_and_need_both_ways() -> None:
     assert len(mutual_neighbours(feats, segment, k=1, max_dist=1e-4, min_gap=10)) == 0
 
 
+def _full_matrix_pairs(
+    feats: np.ndarray, segment: np.ndarray, k: int, max_dist: float, gap: int
+) -> set[tuple[int, int]]:
+    """The mutual k-nearest pairs from the whole F x F matrix with the whole mask: the answer."""
+    n = len(feats)
+    cos = feats @ feats.T
+    i, j = np.meshgrid(np.arange(n), np.arange(n), indexing="ij")
+    cos[(segment[i] == segment[j]) & (np.abs(i - j) < gap)] = -2.0  # the full mask
+    knn = np.argsort(-cos, axis=1, kind="stable")[:, :k]
+    dist = np.sqrt(np.clip(2 - 2 * np.take_along_axis(cos, knn, 1), 0, None))
+    return {
+        (a, int(b))
+        for a in range(n)
+        for b, d in zip(knn[a], dist[a], strict=True)
+        if d < max_dist and a < b and a in knn[b]
+    }
+
+
 def test_mutual_neighbours_mask_only_the_diagonal_band_in_every_chunk() -> None:
     """The own-segment mask is applied to a band of columns per chunk (for speed): the pairs
     are those of the full-matrix mask, at chunk sizes that cut segments anywhere."""
@@ -64,17 +82,7 @@ def test_mutual_neighbours_mask_only_the_diagonal_band_in_every_chunk() -> None:
     feats[40:60] = feats[:20] + 0.01 * rng.normal(size=(20, 6)).astype(np.float32)  # a loop
     feats /= np.linalg.norm(feats, axis=1, keepdims=True)
     segment = np.repeat(np.arange(5), [30, 25, 12, 20, 10])
-    cos = feats @ feats.T
-    i, j = np.meshgrid(np.arange(97), np.arange(97), indexing="ij")
-    cos[(segment[i] == segment[j]) & (np.abs(i - j) < 8)] = -2.0  # the full mask
-    knn = np.argsort(-cos, axis=1, kind="stable")[:, :4]
-    dist = np.sqrt(np.clip(2 - 2 * np.take_along_axis(cos, knn, 1), 0, None))
-    want = {
-        (a, int(b))
-        for a in range(97)
-        for b, d in zip(knn[a], dist[a], strict=True)
-        if d < 1.5 and a < b and a in knn[b]
-    }
+    want = _full_matrix_pairs(feats, segment, 4, 1.5, 8)
     assert len(want) > 20
     for chunk in (1, 7, 16, 97, 200):
         got = mutual_neighbours(feats, segment, 4, 1.5, 8, chunk=chunk)
@@ -103,17 +111,7 @@ def test_mutual_neighbours_on_blocks_match_the_full_matrix() -> None:
     feats[300:420] = feats[:120] + 0.05 * rng.normal(size=(120, 8)).astype(np.float32)
     feats /= np.linalg.norm(feats, axis=1, keepdims=True)
     segment = np.repeat(np.arange(7), 100)
-    cos = feats @ feats.T
-    i, j = np.meshgrid(np.arange(700), np.arange(700), indexing="ij")
-    cos[(segment[i] == segment[j]) & (np.abs(i - j) < 10)] = -2.0
-    knn = np.argsort(-cos, axis=1, kind="stable")[:, :5]
-    dist = np.sqrt(np.clip(2 - 2 * np.take_along_axis(cos, knn, 1), 0, None))
-    want = {
-        (a, int(b))
-        for a in range(700)
-        for b, d in zip(knn[a], dist[a], strict=True)
-        if d < 0.5 and a < b and a in knn[b]
-    }
+    want = _full_matrix_pairs(feats, segment, 5, 0.5, 10)
     assert len(want) > 50
     got = mutual_neighbours(feats, segment, 5, 0.5, 10, chunk=128)
     assert {(int(a), int(b)) for a, b in got} == want

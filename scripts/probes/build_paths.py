@@ -1,0 +1,131 @@
+"""Do the graph build's fast paths keep the closures? The build against the plain one on a
+checkpoint's real frames, each timed.
+
+    .venv/bin/python scripts/probes/build_paths.py runs/px-ours-s0/checkpoints/last.ckpt \
+        --data data/exploration
+
+The fast paths (graph.py, memory.py, scores.py): the top-k from block maxima, and the reach
+head on pairs by index with its first layer split per frame, each aligned pair scored once.
+The plain path, written out here as the reference: ``torch.topk`` over every column of each
+row, and the head called on both orders of every pair at every offset. Both keep the best
+closures with the same settings (``nav.*`` defaults). It prints each stage's time, how many
+candidates and closures differ, and the largest score difference. The top-k values are the
+same (tests/test_memory.py); a closure can still differ where two neighbours tie exactly at the
+k-th place, or where the head's score, which rounds differently by about 1e-7, sits on
+``closure_p``. Controls: the plain candidates twice (0 differ: the count is repeatable) and
+one candidate fewer (many differ: the count can see a change).
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from vaimitate.config import NavConfig
+from vaimitate.data.frames import load_catalog
+from vaimitate.learn.fit import load_system
+from vaimitate.navigate.graph import both_ways, per_frame, verified_closures
+from vaimitate.navigate.memory import mutual_neighbours
+from vaimitate.navigate.nav_build import node_features
+from vaimitate.navigate.scores import HeadScore
+
+
+def plain_mutual(u: np.ndarray, segment: np.ndarray, k: int, max_dist: float, gap: int):
+    """memory.mutual_neighbours with the full-row top-k (its code before the blocked top-k)."""
+    x, seg, n = torch.from_numpy(u), torch.from_numpy(segment), len(u)
+    idx = torch.arange(n)
+    knn, kdist = torch.empty(n, k, dtype=torch.int64), torch.empty(n, k)
+    for lo in range(0, n, 512):
+        rows = idx[lo : lo + 512]
+        cos = x[rows] @ x.T
+        a, b = max(0, lo - gap + 1), min(n, lo + len(rows) + gap - 1)
+        same = seg[rows, None] == seg[None, a:b]
+        cos[:, a:b][same & ((rows[:, None] - idx[None, a:b]).abs() < gap)] = -2.0
+        top = cos.topk(k, dim=1)
+        knn[lo : lo + 512], kdist[lo : lo + 512] = top.indices, (2 - 2 * top.values).sqrt()
+    i, j = idx[:, None].expand(-1, k).flatten(), knn.flatten()
+    keep = (kdist.flatten() < max_dist) & (knn[j] == i[:, None]).any(1) & (i < j)
+    return torch.stack([i[keep], j[keep]], 1).numpy()
+
+
+def plain_closures(scorer: HeadScore, u: np.ndarray, segment: np.ndarray, cfg: NavConfig):
+    """graph.verified_closures with the plain paths -> pairs, their kept scores, candidates."""
+    cand = plain_mutual(u, segment, cfg.candidates, cfg.closure_dist, cfg.min_gap)
+    near = np.concatenate(
+        [both_ways(scorer.near, u[p[:, 0]], u[p[:, 1]]) for p in np.array_split(cand, 16)]
+    )
+    pairs, score = cand[near >= cfg.closure_p], near[near >= cfg.closure_p]
+    n, cols = len(u), []
+    for o in range(-cfg.window, cfg.window + 1):
+        i, j = pairs[:, 0] + o, pairs[:, 1] + o
+        ok = (i >= 0) & (j < n) & (i < n) & (j >= 0)
+        ok[ok] &= (segment[i[ok]] == segment[pairs[ok, 0]]) & (
+            segment[j[ok]] == segment[pairs[ok, 1]]
+        )
+        col = np.full(len(pairs), np.nan, np.float32)
+        col[ok] = both_ways(scorer.reach, u[i[ok]], u[j[ok]])
+        cols.append(col)
+    checked = np.nanmedian(np.stack(cols, 1), axis=1)
+    ok = checked >= cfg.closure_p
+    pairs, checked = pairs[ok], np.minimum(checked[ok], score[ok])
+    best = per_frame(np.argsort(-checked, kind="stable"), pairs, cfg.closures_per_frame, n)
+    best = best[: cfg.max_closures]
+    return pairs[best], checked[best], cand
+
+
+def differ(a: np.ndarray, b: np.ndarray) -> int:
+    """How many pairs are in one set and not the other."""
+    return len({tuple(p) for p in a.tolist()} ^ {tuple(p) for p in b.tolist()})
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("checkpoint", type=Path)
+    ap.add_argument("--data", type=Path, required=True)
+    args = ap.parse_args()
+    cfg = NavConfig(data=str(args.data))
+    system, cat = load_system(args.checkpoint), load_catalog(args.data)
+    _, u = node_features(system, args.checkpoint, args.data, cat)
+    scorer = HeadScore(system, system.reach_heads)
+    t = time.perf_counter()
+    cand_fast = mutual_neighbours(u, cat.segment, cfg.candidates, cfg.closure_dist, cfg.min_gap)
+    t_cand_fast = time.perf_counter() - t
+    t = time.perf_counter()
+    cand_plain = plain_mutual(u, cat.segment, cfg.candidates, cfg.closure_dist, cfg.min_gap)
+    t_cand_plain = time.perf_counter() - t
+    t = time.perf_counter()
+    fast, fast_s = verified_closures(scorer, u, cat.segment, cfg)
+    t_fast = time.perf_counter() - t
+    t = time.perf_counter()
+    plain, plain_s, _ = plain_closures(scorer, u, cat.segment, cfg)
+    t_plain = time.perf_counter() - t
+    common = {tuple(p): s for p, s in zip(plain.tolist(), plain_s, strict=True)}
+    gaps = [
+        abs(s - common[tuple(p)])
+        for p, s in zip(fast.tolist(), fast_s, strict=True)
+        if tuple(p) in common
+    ]
+    again = plain_mutual(u, cat.segment, cfg.candidates, cfg.closure_dist, cfg.min_gap)
+    print(f"frames {len(u)}, torch threads {torch.get_num_threads()}")
+    print(
+        f"candidates: fast {len(cand_fast)} in {t_cand_fast:.1f} s, plain {len(cand_plain)} "
+        f"in {t_cand_plain:.1f} s, differ {differ(cand_fast, cand_plain)}"
+    )
+    print(
+        f"closures: fast {len(fast)} in {t_fast:.1f} s, plain {len(plain)} in {t_plain:.1f} s, "
+        f"differ {differ(fast, plain)}"
+    )
+    print(f"largest score difference on common closures: {max(gaps, default=0.0):.2e}")
+    print(
+        f"control, the plain candidates twice: differ {differ(cand_plain, again)} (0: repeatable)"
+    )
+    fewer = mutual_neighbours(u, cat.segment, cfg.candidates - 1, cfg.closure_dist, cfg.min_gap)
+    print(f"control, one candidate fewer: differ {differ(cand_fast, fewer)} (> 0: it can see one)")
+
+
+if __name__ == "__main__":
+    main()
