@@ -89,19 +89,21 @@ def test_mutual_neighbours_mask_only_the_diagonal_band_in_every_chunk() -> None:
         assert {(int(a), int(b)) for a, b in got} == want, chunk
 
 
-def test_the_blocked_top_k_gives_the_top_k_values() -> None:
-    """Every shape: fewer blocks than k (the plain path), columns past the last whole block,
-    ties (rounded values), the maxima crowded into one block."""
+def test_the_blocked_top_k_is_the_top_k_with_ties_to_the_lowest_columns() -> None:
+    """Every shape: fewer blocks than k (the full rows), columns past the last whole block,
+    ties (rounded values, twins across blocks), the maxima crowded into one block."""
     rng = np.random.default_rng(5)
-    for c, f, k, block in ((3, 50, 4, 64), (7, 1000, 5, 64), (4, 333, 3, 16), (5, 256, 8, 8)):
+    shapes = ((5, 50, 4, 64), (7, 1000, 5, 64), (5, 333, 3, 16), (5, 256, 8, 8), (6, 900, 5, 32))
+    for c, f, k, block in shapes:
         x = torch.from_numpy(rng.normal(size=(c, f)).astype(np.float32))
         x[1] = torch.round(x[1] * 2) / 2  # many ties
         x[2, 40:48] = 10 + torch.arange(8.0)  # the largest side by side in one block
+        x[3, [5, f // 2, f // 2 + 1, f - 1]] = 9.0  # tied twins in several blocks and the tail
+        x[4] = 1.0  # every column tied
         idx, val = top_k_blocked(x, k, block)
-        want = x.topk(k, dim=1).values
-        assert torch.equal(val, want), (c, f, k, block)
-        assert torch.equal(x.gather(1, idx), val)  # the indices hold those values
-        assert (idx[:, None] != idx[:, :, None]).sum() == c * k * (k - 1)  # distinct columns
+        want = np.argsort(-x.numpy(), axis=1, kind="stable")[:, :k]  # stable: lowest first
+        assert np.array_equal(idx.numpy(), np.sort(want, axis=1)), (c, f, k, block)
+        assert torch.equal(x.gather(1, idx), val)
 
 
 def test_mutual_neighbours_on_blocks_match_the_full_matrix() -> None:

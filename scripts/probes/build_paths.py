@@ -4,16 +4,16 @@ checkpoint's real frames, each timed.
     .venv/bin/python scripts/probes/build_paths.py runs/px-ours-s0/checkpoints/last.ckpt \
         --data data/exploration
 
-The fast paths (graph.py, memory.py, scores.py): the top-k from block maxima, and the reach
-head on pairs by index with its first layer split per frame, each aligned pair scored once.
-The plain path, written out here as the reference: ``torch.topk`` over every column of each
-row, and the head called on both orders of every pair at every offset. Both keep the best
+The fast paths (graph.py, memory.py, scores.py): the top-k from block maxima, with ties to the
+lowest column, and the reach head on pairs by index with its first layer split per frame, each
+aligned pair scored once. The plain path, written out here as the reference, is the build
+before them: ``torch.topk`` over every column of each row (ties as its implementation leaves
+them), and the head called on both orders of every pair at every offset. Both keep the best
 closures with the same settings (``nav.*`` defaults). It prints each stage's time, how many
-candidates and closures differ, and the largest score difference. The top-k values are the
-same (tests/test_memory.py); a closure can still differ where two neighbours tie exactly at the
-k-th place, or where the head's score, which rounds differently by about 1e-7, sits on
-``closure_p``. Controls: the plain candidates twice (0 differ: the count is repeatable) and
-one candidate fewer (many differ: the count can see a change).
+candidates and closures differ, the same with frames of identical features counted as one
+(where a tie between twins is all that differs), and the largest score difference. Controls:
+the plain candidates twice (0 differ: the count is repeatable) and one candidate fewer (many
+differ: the count can see a change).
 """
 
 from __future__ import annotations
@@ -46,7 +46,8 @@ def plain_mutual(u: np.ndarray, segment: np.ndarray, k: int, max_dist: float, ga
         same = seg[rows, None] == seg[None, a:b]
         cos[:, a:b][same & ((rows[:, None] - idx[None, a:b]).abs() < gap)] = -2.0
         top = cos.topk(k, dim=1)
-        knn[lo : lo + 512], kdist[lo : lo + 512] = top.indices, (2 - 2 * top.values).sqrt()
+        knn[lo : lo + 512] = top.indices
+        kdist[lo : lo + 512] = (2 - 2 * top.values).clamp(min=0).sqrt()
     i, j = idx[:, None].expand(-1, k).flatten(), knn.flatten()
     keep = (kdist.flatten() < max_dist) & (knn[j] == i[:, None]).any(1) & (i < j)
     return torch.stack([i[keep], j[keep]], 1).numpy()
@@ -77,9 +78,18 @@ def plain_closures(scorer: HeadScore, u: np.ndarray, segment: np.ndarray, cfg: N
     return pairs[best], checked[best], cand
 
 
-def differ(a: np.ndarray, b: np.ndarray) -> int:
-    """How many pairs are in one set and not the other."""
+def differ(a: np.ndarray, b: np.ndarray, rep: np.ndarray | None = None) -> int:
+    """How many pairs are in one set and not the other; with rep (F,), frames of one class
+    (identical features: a view seen again without moving) count as one."""
+    if rep is not None:
+        a, b = np.sort(rep[a], axis=1), np.sort(rep[b], axis=1)
     return len({tuple(p) for p in a.tolist()} ^ {tuple(p) for p in b.tolist()})
+
+
+def twins(u: np.ndarray) -> np.ndarray:
+    """(F, D) -> (F,) the first frame with exactly the same features as each frame."""
+    _, first, inverse = np.unique(u, axis=0, return_index=True, return_inverse=True)
+    return first[inverse.ravel()]
 
 
 def main() -> None:
@@ -118,6 +128,12 @@ def main() -> None:
     print(
         f"closures: fast {len(fast)} in {t_fast:.1f} s, plain {len(plain)} in {t_plain:.1f} s, "
         f"differ {differ(fast, plain)}"
+    )
+    rep = twins(u)
+    print(f"frames with an identical twin: {int((np.bincount(rep, minlength=len(u)) > 1).sum())}")
+    print(
+        f"identical views as one: candidates differ {differ(cand_fast, cand_plain, rep)}, "
+        f"closures differ {differ(fast, plain, rep)}"
     )
     print(f"largest score difference on common closures: {max(gaps, default=0.0):.2e}")
     print(

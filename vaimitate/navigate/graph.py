@@ -104,8 +104,16 @@ def per_frame(order: np.ndarray, pairs: np.ndarray, limit: int, n: int) -> np.nd
     return order[kept]
 
 
+BUILD = 2
+"""The build's version, in the cache key: 2 since the blocked top-k and the head on pairs by
+index, which can change a closure where neighbours tie exactly or a score rounds across
+``closure_p``. A cache of the earlier build is not reused, so a graph never depends on which
+code built the cache beside the data."""
+
+
 def cache_key(u: np.ndarray, scorer: HeadScore, cfg: NavConfig) -> str:
-    """Features, heads and every closure setting: a change in any one builds anew."""
+    """Features, heads, every closure setting and the build's version: a change in any one
+    builds anew."""
     key = hashlib.sha256(u.tobytes())
     buf = io.BytesIO()
     torch.save(scorer.heads.state_dict(), buf)
@@ -119,7 +127,8 @@ def cache_key(u: np.ndarray, scorer: HeadScore, cfg: NavConfig) -> str:
         cfg.window,
         cfg.closure_p,
         cfg.max_closures,
-        *((cfg.closures_per_frame,) if cfg.closures_per_frame else ()),  # old caches stay valid
+        *((cfg.closures_per_frame,) if cfg.closures_per_frame else ()),
+        BUILD,
     )
     key.update(repr(settings).encode())
     return key.hexdigest()[:16]

@@ -79,23 +79,43 @@ def mutual_neighbours(
     return torch.stack([i[keep], j[keep]], dim=1).numpy()
 
 
-def top_k_blocked(x: torch.Tensor, k: int, block: int = 64) -> tuple[torch.Tensor, torch.Tensor]:
-    """x: (c, F) -> (c, k) indices and values of each row's k largest, largest first: what
-    ``x.topk(k)`` gives (ties may go to another of the equal entries), 3.6x faster on a graph
-    build's rows. Why it is exact: a row's k largest lie in at most k blocks of ``block``
-    columns, and those blocks are among the k with the largest maxima; so the block maxima
-    (one vectorised pass) pick k blocks, and the top-k is taken over their k * block entries
-    and the columns past the last whole block."""
+def top_k_blocked(
+    x: torch.Tensor, k: int, block: int = 64, spare: int = 3
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """x: (c, F) -> (c, k) column indices and values of each row's k largest, in column order;
+    of equal values the lowest columns win. 3.6x faster than ``x.topk(k)`` on a graph build's
+    rows, and it fixes the ties, which ``topk`` leaves to its implementation: 42 % of an
+    exploration's frames have an identical twin (a view seen again without moving), so ties
+    decided 6 % of the closure candidates (scripts/probes/build_paths.py).
+
+    Why it is exact: a row's k largest lie in at most k blocks of ``block`` columns, and those
+    blocks are among the k with the largest maxima. So the block maxima (one vectorised pass)
+    pick k + ``spare`` blocks, and the answer is taken over their entries and the columns past
+    the last whole block. Where a block left out could hold a tie (its maximum reaches the
+    k-th value), the row is done in full."""
     c, f = x.shape
     whole = f // block * block
-    if whole // block < k:  # too few blocks to choose from
-        top = x.topk(min(k, f), dim=1)
-        return top.indices, top.values
-    best = x[:, :whole].unflatten(1, (whole // block, block)).amax(-1).topk(k, dim=1).indices
-    cols = (best[:, :, None] * block + torch.arange(block)).flatten(1)  # (c, k * block)
+    if whole // block < k + spare:  # too few blocks to choose from
+        return _lowest_ties(x, torch.arange(f).expand(c, -1), k)
+    maxima = x[:, :whole].unflatten(1, (whole // block, block)).amax(-1).topk(k + spare, dim=1)
+    blocks = maxima.indices.sort(dim=1).values  # ascending, so the columns are in order
+    cols = (blocks[:, :, None] * block + torch.arange(block)).flatten(1)  # (c, (k + spare) block)
     cols = torch.cat([cols, torch.arange(whole, f).expand(c, -1)], dim=1)
-    top = x.gather(1, cols).topk(k, dim=1)
-    return cols.gather(1, top.indices), top.values
+    idx, val = _lowest_ties(x.gather(1, cols), cols, k)
+    full = (maxima.values[:, -1] >= val.amin(1)).nonzero().flatten()  # a tie may be left out
+    if len(full):
+        idx[full], val[full] = _lowest_ties(x[full], torch.arange(f).expand(len(full), -1), k)
+    return idx, val
+
+
+def _lowest_ties(values: torch.Tensor, cols: torch.Tensor, k: int) -> tuple[torch.Tensor, ...]:
+    """values, cols: (c, m), cols ascending along each row -> (c, k) the columns and values of
+    the k largest, in column order, ties to the lowest columns."""
+    kth = values.topk(k, dim=1).values[:, -1:]  # the k-th value, whatever the ties
+    above, tied = values > kth, values == kth
+    pick = above | (tied & (tied.cumsum(1) <= k - above.sum(1, keepdim=True)))
+    where = pick.nonzero()[:, 1].view(len(values), k)  # row-major: columns ascending
+    return cols.gather(1, where), values.gather(1, where)
 
 
 def load_pairs(path: Path) -> np.ndarray | None:
