@@ -130,7 +130,10 @@ def main() -> None:
         f"differ {differ(fast, plain)}"
     )
     rep = twins(u)
-    print(f"frames with an identical twin: {int((np.bincount(rep, minlength=len(u)) > 1).sum())}")
+    size = np.bincount(rep, minlength=len(u))
+    print(
+        f"frames with an identical twin: {int((size[rep] > 1).sum())} in {int((size > 1).sum())} sets"
+    )
     print(
         f"identical views as one: candidates differ {differ(cand_fast, cand_plain, rep)}, "
         f"closures differ {differ(fast, plain, rep)}"
