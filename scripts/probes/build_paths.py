@@ -132,7 +132,8 @@ def main() -> None:
     rep = twins(u)
     size = np.bincount(rep, minlength=len(u))
     print(
-        f"frames with an identical twin: {int((size[rep] > 1).sum())} in {int((size > 1).sum())} sets"
+        f"frames with an identical twin: {int((size[rep] > 1).sum())} "
+        f"in {int((size > 1).sum())} sets"
     )
     print(
         f"identical views as one: candidates differ {differ(cand_fast, cand_plain, rep)}, "
