@@ -5,7 +5,8 @@ them, with its sequence check:
 
 1. candidates: pairs of frames that are mutual ``candidates`` nearest neighbours in unit
    feature space under ``closure_dist`` (``mutual_neighbours``; frames of one segment fewer
-   than ``min_gap`` apart left out). scripts/probes/closures.py measured the
+   than ``min_gap`` apart left out; of equally near frames the earliest, since twins are
+   common). scripts/probes/closures.py measured the
    alternative, every second frame's 8 nearest: 73 % of them right against 93 % here, and the
    head's score did not make up the difference;
 2. score: P(same place) of the pair, both orders averaged (the head reads i before j);

@@ -48,7 +48,8 @@ def mutual_neighbours(
 ) -> np.ndarray:
     """feats: (F, D) unit, segment: (F,) -> (E, 2) pairs i < j that are each other's k nearest
     (excluding frames of the same segment fewer than ``min_gap`` apart) with unit distance
-    under ``max_dist``."""
+    under ``max_dist``. Of equally near frames the earliest are the nearest (``top_k_blocked``).
+    """
     x = torch.from_numpy(feats)
     n = len(x)
     k = min(k, n - 1)
