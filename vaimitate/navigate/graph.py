@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import hashlib
 import io
+import os
 from pathlib import Path
 
 import numpy as np
@@ -148,7 +149,7 @@ def build_graph(
         else:
             pairs, _ = verified_closures(scorer, u, cat.segment, cfg)
         cache.parent.mkdir(exist_ok=True)
-        tmp = cache.with_suffix(".tmp.npy")
+        tmp = cache.with_suffix(f".{os.getpid()}.tmp.npy")  # per process: two runs may race
         np.save(tmp, pairs)
         tmp.replace(cache)  # atomic: an interrupted save never leaves a truncated cache
     graph = TopoMemory.build(u, cat.action, pairs, cfg.closure_cost, source=folder)

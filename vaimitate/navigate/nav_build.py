@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import functools
 import hashlib
+import os
 from collections.abc import Callable
 from pathlib import Path
 
@@ -139,7 +140,7 @@ def _cached(cache: Path, rows: int, compute: Callable[[], np.ndarray]) -> np.nda
         pass
     out = compute()
     cache.parent.mkdir(exist_ok=True)
-    tmp = cache.with_suffix(".tmp.npy")
+    tmp = cache.with_suffix(f".{os.getpid()}.tmp.npy")  # per process: two runs may race
     np.save(tmp, out)
     tmp.replace(cache)
     return out
