@@ -33,12 +33,7 @@ import torch
 from vaimitate.config import NavConfig
 from vaimitate.data.frames import Catalog
 from vaimitate.navigate.memory import TopoMemory, load_pairs, mutual_neighbours
-from vaimitate.navigate.scores import HeadScore
-
-
-def both_ways(score, ui: np.ndarray, uj: np.ndarray) -> np.ndarray:
-    """The mean of score(i, j) and score(j, i): a closure has no order."""
-    return 0.5 * (score(ui, uj) + score(uj, ui))
+from vaimitate.navigate.scores import HeadScore, both_ways  # noqa: F401 (probes import it here)
 
 
 def offset_scores(

@@ -56,6 +56,11 @@ class HeadScore:
         return HeadPairs(self.heads, u)
 
 
+def both_ways(score: Callable[[Array, Array], Array], ui: Array, uj: Array) -> Array:
+    """The mean of score(i, j) and score(j, i): a closure has no order."""
+    return 0.5 * (score(ui, uj) + score(uj, ui))
+
+
 class FramePairs:
     """Both-ways scores of pairs of frames by index: the mean of score(i, j) and score(j, i),
     since a closure has no order. The plain path calls the scorer on the pair's features."""
@@ -65,13 +70,11 @@ class FramePairs:
 
     def near(self, i: Array, j: Array) -> Array:
         """(N,), (N,) frame indices -> (N,) P(the same place), both orders averaged."""
-        ui, uj = self.u[i], self.u[j]
-        return 0.5 * (self.scorer.near(ui, uj) + self.scorer.near(uj, ui))
+        return both_ways(self.scorer.near, self.u[i], self.u[j])
 
     def reach(self, i: Array, j: Array) -> Array:
         """(N,), (N,) frame indices -> (N,) P(reachable), both orders averaged."""
-        ui, uj = self.u[i], self.u[j]
-        return 0.5 * (self.scorer.reach(ui, uj) + self.scorer.reach(uj, ui))
+        return both_ways(self.scorer.reach, self.u[i], self.u[j])
 
 
 class HeadPairs(FramePairs):
