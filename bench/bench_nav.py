@@ -29,8 +29,9 @@ from vaimitate.learn.odometry import catalog_odometry
 from vaimitate.learn.reach_stage import reads_rgb, stage_frames, view_features
 from vaimitate.navigate import posegraph
 from vaimitate.navigate.graph import per_frame, verified_closures
-from vaimitate.navigate.memory import mutual_neighbours, top_k
+from vaimitate.navigate.memory import top_k
 from vaimitate.navigate.nav_build import make_nav_agent, node_features
+from vaimitate.navigate.neighbours import mutual_neighbours
 from vaimitate.navigate.scores import HeadScore
 
 

@@ -14,8 +14,9 @@ from typer.testing import CliRunner
 from vaimitate.cli import app
 from vaimitate.config import NavConfig
 from vaimitate.learn.fit import load_system
-from vaimitate.navigate.memory import SAME_PLACE, TopoMemory, mutual_neighbours, top_k_blocked
+from vaimitate.navigate.memory import SAME_PLACE, TopoMemory
 from vaimitate.navigate.nav_build import make_nav_agent
+from vaimitate.navigate.neighbours import coarse_dtype, mutual_neighbours, nearest
 
 runner = CliRunner()
 
@@ -59,9 +60,10 @@ def test_mutual_neighbours_skip_own_segment_and_need_both_ways() -> None:
 def _full_matrix_pairs(
     feats: np.ndarray, segment: np.ndarray, k: int, max_dist: float, gap: int
 ) -> set[tuple[int, int]]:
-    """The mutual k-nearest pairs from the whole F x F matrix with the whole mask: the answer."""
+    """The mutual k-nearest pairs from the whole F x F matrix (float64) with the whole mask,
+    ties to the lowest column: the answer."""
     n = len(feats)
-    cos = feats @ feats.T
+    cos = feats.astype(np.float64) @ feats.T.astype(np.float64)
     i, j = np.meshgrid(np.arange(n), np.arange(n), indexing="ij")
     cos[(segment[i] == segment[j]) & (np.abs(i - j) < gap)] = -2.0  # the full mask
     knn = np.argsort(-cos, axis=1, kind="stable")[:, :k]
@@ -89,21 +91,38 @@ def test_mutual_neighbours_mask_only_the_diagonal_band_in_every_chunk() -> None:
         assert {(int(a), int(b)) for a, b in got} == want, chunk
 
 
-def test_the_blocked_top_k_is_the_top_k_with_ties_to_the_lowest_columns() -> None:
-    """Every shape: fewer blocks than k (the full rows), columns past the last whole block,
-    ties (rounded values, twins across blocks), the maxima crowded into one block."""
+def _brute_nearest(x: np.ndarray, segment: np.ndarray, k: int, gap: int) -> np.ndarray:
+    """(F, D) -> (F, k) each row's k nearest by float64 similarity over every column, the own
+    segment's band masked, ties to the lowest column, in column order: the answer."""
+    n = len(x)
+    cos = x.astype(np.float64) @ x.T.astype(np.float64)
+    i, j = np.meshgrid(np.arange(n), np.arange(n), indexing="ij")
+    cos[(segment[i] == segment[j]) & (np.abs(i - j) < gap)] = -2.0
+    return np.sort(np.argsort(-cos, axis=1, kind="stable")[:, :k], axis=1)
+
+
+def test_nearest_is_exact_whatever_precision_picks_the_candidates() -> None:
+    """bfloat16 and float32 candidates give float64's k nearest with ties to the lowest
+    column: few frames (every column a candidate) and many (blocks and the columns past the
+    last whole one), identical twins across blocks, near ties finer than bfloat16 can see, and
+    rows whose nearest crowd into one block."""
     rng = np.random.default_rng(5)
-    shapes = ((5, 50, 4, 64), (7, 1000, 5, 64), (5, 333, 3, 16), (5, 256, 8, 8), (6, 900, 5, 32))
-    for c, f, k, block in shapes:
-        x = torch.from_numpy(rng.normal(size=(c, f)).astype(np.float32))
-        x[1] = torch.round(x[1] * 2) / 2  # many ties
-        x[2, 40:48] = 10 + torch.arange(8.0)  # the largest side by side in one block
-        x[3, [5, f // 2, f // 2 + 1, f - 1]] = 9.0  # tied twins in several blocks and the tail
-        x[4] = 1.0  # every column tied
-        idx, val = top_k_blocked(x, k, block)
-        want = np.argsort(-x.numpy(), axis=1, kind="stable")[:, :k]  # stable: lowest first
-        assert np.array_equal(idx.numpy(), np.sort(want, axis=1)), (c, f, k, block)
-        assert torch.equal(x.gather(1, idx), val)
+    for n, k, block, chunk in ((50, 4, 64, 16), (1000, 5, 64, 300), (777, 3, 16, 128)):
+        x = rng.normal(size=(n, 12))
+        t = n // 5
+        x[n // 2 : n // 2 + t] = x[:t]  # identical twins, far apart in time
+        x[n - 3 * t : n - 2 * t] = x[t] + 1e-4 * rng.normal(size=(t, 12))  # beyond bfloat16
+        x[n - 3 :] = x[5]  # twins in the tail
+        x = (x / np.linalg.norm(x, axis=1, keepdims=True)).astype(np.float32)
+        segment = np.repeat(np.arange(n // 25 + 1), 25)[:n]
+        want = _brute_nearest(x, segment, k, 6)
+        for coarse in (torch.bfloat16, torch.float32):
+            got, val = nearest(
+                torch.from_numpy(x), torch.from_numpy(segment), k, 6, chunk, coarse, block
+            )
+            assert np.array_equal(got.numpy(), want), (n, coarse)
+            assert val.dtype == torch.float64
+    assert coarse_dtype() in (torch.bfloat16, torch.float32)
 
 
 def test_mutual_neighbours_on_blocks_match_the_full_matrix() -> None:

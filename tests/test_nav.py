@@ -21,9 +21,10 @@ from vaimitate.models.reach import PairHeads, gap_bins
 from vaimitate.navigate.goal import attach_goal
 from vaimitate.navigate.graph import per_frame, verified_closures
 from vaimitate.navigate.map_home import carry
-from vaimitate.navigate.memory import TopoMemory, mutual_neighbours
+from vaimitate.navigate.memory import TopoMemory
 from vaimitate.navigate.nav_agent import FAILED, FORWARD
 from vaimitate.navigate.nav_build import make_nav_agent
+from vaimitate.navigate.neighbours import mutual_neighbours
 from vaimitate.navigate.scores import FeatureScore
 from vaimitate.sim.camera import to_model_view
 from vaimitate.sim.world import World

@@ -4,16 +4,20 @@ checkpoint's real frames, each timed.
     .venv/bin/python scripts/probes/build_paths.py runs/px-ours-s0/checkpoints/last.ckpt \
         --data data/exploration
 
-The fast paths (graph.py, memory.py, scores.py): the top-k from block maxima, with ties to the
-lowest column, and the reach head on pairs by index with its first layer split per frame, each
-aligned pair scored once. The plain path, written out here as the reference, is the build
-before them: ``torch.topk`` over every column of each row (ties as its implementation leaves
-them), and the head called on both orders of every pair at every offset. Both keep the best
-closures with the same settings (``nav.*`` defaults). It prints each stage's time, how many
-candidates and closures differ, the same with frames of identical features counted as one
-(where a tie between twins is all that differs), and the largest score difference. Controls:
-the plain candidates twice (0 differ: the count is repeatable) and one candidate fewer (many
-differ: the count can see a change).
+The fast paths (graph.py, neighbours.py, scores.py): the candidates chosen on bfloat16
+similarities by a proven bound and decided in float64, ties to the lowest column (round 14; the
+top-k from float32 block maxima before it), and the reach head on pairs by index with its first
+layer split per frame, each aligned pair scored once. The plain path, written out here as the
+reference, is the build before them: ``torch.topk`` over every column of each row's float32
+similarities (ties as its implementation leaves them), and the head called on both orders of
+every pair at every offset. Both keep the best closures with the same settings (``nav.*``
+defaults). It prints each stage's time, how many candidates and closures differ, the same with
+frames of identical features counted as one (where a tie between twins is all that differs), and
+the largest score difference. Controls: the plain candidates twice (0 differ: the count is
+repeatable) and one candidate fewer (many differ: the count can see a change). Exactness: the
+candidates chosen in float32 instead of bfloat16 (0 differ: the precision only picks
+candidates), and the k nearest of ``--rows`` random frames against float64 over every column (0
+differ).
 """
 
 from __future__ import annotations
@@ -29,8 +33,8 @@ from vaimitate.config import NavConfig
 from vaimitate.data.frames import load_catalog
 from vaimitate.learn.fit import load_system
 from vaimitate.navigate.graph import both_ways, per_frame, verified_closures
-from vaimitate.navigate.memory import mutual_neighbours
 from vaimitate.navigate.nav_build import node_features
+from vaimitate.navigate.neighbours import coarse_dtype, mutual_neighbours, nearest
 from vaimitate.navigate.scores import HeadScore
 
 
@@ -92,10 +96,24 @@ def twins(u: np.ndarray) -> np.ndarray:
     return first[inverse.ravel()]
 
 
+def brute_check(u: np.ndarray, segment: np.ndarray, k: int, gap: int, rows: int) -> int:
+    """How many of ``rows`` random frames' k nearest (``nearest``) differ from float64 over
+    every column, the own segment's band masked, ties to the lowest column."""
+    x, seg = torch.from_numpy(u), torch.from_numpy(segment)
+    knn, _ = nearest(x, seg, k, gap)
+    pick = torch.from_numpy(np.random.default_rng(0).choice(len(u), rows, replace=False))
+    cos = x[pick].double() @ x.double().T
+    cols = torch.arange(len(u))
+    cos[(seg[pick, None] == seg[None]) & ((pick[:, None] - cols).abs() < gap)] = -2.0
+    want = np.sort(np.argsort(-cos.numpy(), axis=1, kind="stable")[:, :k], axis=1)
+    return int((want != knn[pick].numpy()).any(axis=1).sum())
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("checkpoint", type=Path)
     ap.add_argument("--data", type=Path, required=True)
+    ap.add_argument("--rows", type=int, default=2048, help="frames checked against float64")
     args = ap.parse_args()
     cfg = NavConfig(data=str(args.data))
     system, cat = load_system(args.checkpoint), load_catalog(args.data)
@@ -120,7 +138,7 @@ def main() -> None:
         if tuple(p) in common
     ]
     again = plain_mutual(u, cat.segment, cfg.candidates, cfg.closure_dist, cfg.min_gap)
-    print(f"frames {len(u)}, torch threads {torch.get_num_threads()}")
+    print(f"frames {len(u)}, torch threads {torch.get_num_threads()}, coarse {coarse_dtype()}")
     print(
         f"candidates: fast {len(cand_fast)} in {t_cand_fast:.1f} s, plain {len(cand_plain)} "
         f"in {t_cand_plain:.1f} s, differ {differ(cand_fast, cand_plain)}"
@@ -143,6 +161,11 @@ def main() -> None:
     print(
         f"control, the plain candidates twice: differ {differ(cand_plain, again)} (0: repeatable)"
     )
+    k, gap = cfg.candidates, cfg.min_gap
+    as32 = mutual_neighbours(u, cat.segment, k, cfg.closure_dist, gap, coarse=torch.float32)
+    print(f"exact, float32 candidates: differ {differ(cand_fast, as32)} (0: precision only picks)")
+    wrong = brute_check(u, cat.segment, k, gap, args.rows)
+    print(f"exact, {args.rows} frames' {k} nearest against float64 brute force: differ {wrong}")
     fewer = mutual_neighbours(u, cat.segment, cfg.candidates - 1, cfg.closure_dist, cfg.min_gap)
     print(f"control, one candidate fewer: differ {differ(cand_fast, fewer)} (> 0: it can see one)")
 

@@ -17,8 +17,8 @@ import numpy as np
 from vaimitate.data.frames import load_catalog
 from vaimitate.learn.fit import load_system
 from vaimitate.navigate.diagnosis import pose_error
-from vaimitate.navigate.memory import mutual_neighbours
 from vaimitate.navigate.nav_build import node_features
+from vaimitate.navigate.neighbours import mutual_neighbours
 
 sys.path.insert(0, str(Path(__file__).parent))
 from closures import largest_component  # noqa: E402

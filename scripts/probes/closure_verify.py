@@ -29,8 +29,8 @@ from vaimitate.data.frames import load_catalog
 from vaimitate.learn.fit import load_system
 from vaimitate.navigate.diagnosis import pose_error
 from vaimitate.navigate.graph import both_ways, offset_scores, per_frame
-from vaimitate.navigate.memory import mutual_neighbours
 from vaimitate.navigate.nav_build import node_features
+from vaimitate.navigate.neighbours import mutual_neighbours
 from vaimitate.navigate.scores import SCORES
 
 sys.path.insert(0, str(Path(__file__).parent))

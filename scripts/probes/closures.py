@@ -26,8 +26,9 @@ from vaimitate.data.frames import load_catalog
 from vaimitate.learn.fit import load_system
 from vaimitate.navigate.diagnosis import pose_error
 from vaimitate.navigate.graph import both_ways, verify
-from vaimitate.navigate.memory import TopoMemory, mutual_neighbours
+from vaimitate.navigate.memory import TopoMemory
 from vaimitate.navigate.nav_build import node_features
+from vaimitate.navigate.neighbours import mutual_neighbours
 from vaimitate.navigate.scores import SCORES
 
 

@@ -32,7 +32,8 @@ import torch
 
 from vaimitate.config import NavConfig
 from vaimitate.data.frames import Catalog
-from vaimitate.navigate.memory import TopoMemory, load_pairs, mutual_neighbours
+from vaimitate.navigate.memory import TopoMemory, load_pairs
+from vaimitate.navigate.neighbours import mutual_neighbours
 from vaimitate.navigate.scores import HeadScore, both_ways  # noqa: F401 (probes import it here)
 
 
@@ -101,11 +102,11 @@ def per_frame(order: np.ndarray, pairs: np.ndarray, limit: int, n: int) -> np.nd
     return order[kept]
 
 
-BUILD = 2
+BUILD = 3
 """The build's version, in the cache key: 2 since the blocked top-k and the head on pairs by
-index, which can change a closure where neighbours tie exactly or a score rounds across
-``closure_p``. A cache of the earlier build is not reused, so a graph never depends on which
-code built the cache beside the data."""
+index, 3 since the neighbours are decided in float64 (neighbours.py), which can change a
+candidate where two similarities tie in float32. A cache of an earlier build is not reused, so
+a graph never depends on which code built the cache beside the data."""
 
 
 def cache_key(u: np.ndarray, scorer: HeadScore, cfg: NavConfig) -> str:

@@ -10,7 +10,7 @@ al., 2018), and plans on it. Everything in it is learned or recorded; no pose is
   i+1 -> i with the opposite turn); a no-op is a "same place" edge;
 - loop closures: "same place" edges between frames of different moments; the candidates are
   mutual k-nearest neighbours in feature space closer than a unit distance
-  (``mutual_neighbours``), which graph.py then verifies (or keeps as they are:
+  (``neighbours.mutual_neighbours``), which graph.py then verifies (or keeps as they are:
   ``nav.closures=mutual``).
 
 ``cost_to`` gives every node's path cost to the goal's nodes (Dijkstra backwards from them);
@@ -23,7 +23,6 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-import torch
 from scipy import sparse
 from scipy.sparse import csgraph
 
@@ -36,87 +35,6 @@ REVERSE_TURN = (1, 2)
 """turn_right and turn_left undo each other"""
 OFFSET_ACTIONS = 400
 """``offset`` follows a plan this many actions at most (the longest dev path is under 100)"""
-
-
-def mutual_neighbours(
-    feats: np.ndarray,
-    segment: np.ndarray,
-    k: int,
-    max_dist: float,
-    min_gap: int,
-    chunk: int = 512,
-) -> np.ndarray:
-    """feats: (F, D) unit, segment: (F,) -> (E, 2) pairs i < j that are each other's k nearest
-    (excluding frames of the same segment fewer than ``min_gap`` apart) with unit distance
-    under ``max_dist``. Of equally near frames the earliest are the nearest (``top_k_blocked``).
-    """
-    x = torch.from_numpy(feats)
-    n = len(x)
-    k = min(k, n - 1)
-    if k < 1:
-        return np.zeros((0, 2), np.int64)
-    seg = torch.from_numpy(segment)
-    idx = torch.arange(n)
-    knn = torch.empty(n, k, dtype=torch.int64)
-    kdist = torch.empty(n, k)
-    for lo in range(0, n, chunk):
-        rows = idx[lo : lo + chunk]
-        cos = x[rows] @ x.T  # (c, F)
-        # a frame's own neighbours in time (and itself) say nothing about loops. They lie in
-        # a band around the diagonal, so only its columns are masked: masking all F columns
-        # cost twice the similarities (bench/bench_nav.py)
-        a, b = max(0, lo - min_gap + 1), min(n, lo + len(rows) + min_gap - 1)
-        band = idx[a:b]
-        same_seg = seg[rows, None] == seg[None, a:b]
-        cos[:, a:b][same_seg & ((rows[:, None] - band[None]).abs() < min_gap)] = -2.0
-        top, val = top_k_blocked(cos, k)
-        knn[lo : lo + chunk] = top
-        kdist[lo : lo + chunk] = (2 - 2 * val).clamp(min=0).sqrt()
-    i = idx[:, None].expand(-1, k).flatten()
-    j = knn.flatten()
-    close = kdist.flatten() < max_dist
-    back = (knn[j] == i[:, None]).any(dim=1)  # i is among j's nearest too
-    keep = close & back & (i < j)
-    return torch.stack([i[keep], j[keep]], dim=1).numpy()
-
-
-def top_k_blocked(
-    x: torch.Tensor, k: int, block: int = 64, spare: int = 3
-) -> tuple[torch.Tensor, torch.Tensor]:
-    """x: (c, F) -> (c, k) column indices and values of each row's k largest, in column order;
-    of equal values the lowest columns win. 3.6x faster than ``x.topk(k)`` on a graph build's
-    rows, and it fixes the ties, which ``topk`` leaves to its implementation: 42 % of an
-    exploration's frames have an identical twin (a view seen again without moving), so ties
-    decided 6 % of the closure candidates (scripts/probes/build_paths.py).
-
-    Why it is exact: a row's k largest lie in at most k blocks of ``block`` columns, and those
-    blocks are among the k with the largest maxima. So the block maxima (one vectorised pass)
-    pick k + ``spare`` blocks, and the answer is taken over their entries and the columns past
-    the last whole block. Where a block left out could hold a tie (its maximum reaches the
-    k-th value), the row is done in full."""
-    c, f = x.shape
-    whole = f // block * block
-    if whole // block < k + spare:  # too few blocks to choose from
-        return _lowest_ties(x, torch.arange(f).expand(c, -1), k)
-    maxima = x[:, :whole].unflatten(1, (whole // block, block)).amax(-1).topk(k + spare, dim=1)
-    blocks = maxima.indices.sort(dim=1).values  # ascending, so the columns are in order
-    cols = (blocks[:, :, None] * block + torch.arange(block)).flatten(1)  # (c, (k + spare) block)
-    cols = torch.cat([cols, torch.arange(whole, f).expand(c, -1)], dim=1)
-    idx, val = _lowest_ties(x.gather(1, cols), cols, k)
-    full = (maxima.values[:, -1] >= val.amin(1)).nonzero().flatten()  # a tie may be left out
-    if len(full):
-        idx[full], val[full] = _lowest_ties(x[full], torch.arange(f).expand(len(full), -1), k)
-    return idx, val
-
-
-def _lowest_ties(values: torch.Tensor, cols: torch.Tensor, k: int) -> tuple[torch.Tensor, ...]:
-    """values, cols: (c, m), cols ascending along each row -> (c, k) the columns and values of
-    the k largest, in column order, ties to the lowest columns."""
-    kth = values.topk(k, dim=1).values[:, -1:]  # the k-th value, whatever the ties
-    above, tied = values > kth, values == kth
-    pick = above | (tied & (tied.cumsum(1) <= k - above.sum(1, keepdim=True)))
-    where = pick.nonzero()[:, 1].view(len(values), k)  # row-major: columns ascending
-    return cols.gather(1, where), values.gather(1, where)
 
 
 def load_pairs(path: Path) -> np.ndarray | None:
