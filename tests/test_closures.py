@@ -40,6 +40,11 @@ def test_the_head_on_pairs_by_index_matches_two_calls_on_their_features() -> Non
     finally:
         HeadPairs.BATCH = 65536
     assert fast.near(i[:0], j[:0]).shape == (0,)
+    for pairs in (fast, plain):  # one pass for both gives each as its own call does
+        near, reach = pairs.near_reach(i, j)
+        assert np.allclose(near, pairs.near(i, j), atol=1e-7)
+        assert np.allclose(reach, pairs.reach(i, j), atol=1e-7)
+    assert fast.near_reach(i[:0], j[:0])[0].shape == (0,)
 
 
 def test_offset_scores_score_each_aligned_pair_as_the_plain_loop_does() -> None:
@@ -61,3 +66,8 @@ def test_offset_scores_score_each_aligned_pair_as_the_plain_loop_does() -> None:
     assert np.array_equal(np.isnan(got), np.isnan(want))
     assert np.isnan(want).sum() > 5 and (~np.isnan(want[:, window])).all()  # edges, o = 0
     assert np.allclose(got[~np.isnan(got)], want[~np.isnan(want)], atol=1e-6)
+    # with near: the same reach scores, and the pairs' own P(same place) from the same pass
+    again, near = offset_scores(scorer, u, segment, pairs, window, near=True)
+    assert np.array_equal(again, got, equal_nan=True)
+    assert np.allclose(near, both_ways(scorer.near, u[pairs[:, 0]], u[pairs[:, 1]]), atol=1e-6)
+    assert not np.allclose(near, got[:, window])  # near is bin 0 alone, not reach: it can fail

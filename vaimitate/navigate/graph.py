@@ -38,10 +38,17 @@ from vaimitate.navigate.scores import HeadScore, both_ways  # noqa: F401 (probes
 
 
 def offset_scores(
-    scorer: HeadScore, u: np.ndarray, segment: np.ndarray, pairs: np.ndarray, window: int
-) -> np.ndarray:
+    scorer: HeadScore,
+    u: np.ndarray,
+    segment: np.ndarray,
+    pairs: np.ndarray,
+    window: int,
+    near: bool = False,
+) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
     """(C, 2) pairs -> (C, 2 window + 1) P(reachable) of the aligned pairs (i + o, j + o), o in
-    -window..window; NaN where an offset leaves either segment (o = 0 never does).
+    -window..window; NaN where an offset leaves either segment (o = 0 never does). With
+    ``near``, also (C,) P(the same place) of the pairs themselves, from the same pass of the
+    head (both are gap bins of one set of probabilities).
 
     Candidates come in runs along a revisit ((i, j), (i + 1, j + 1), ...), so most aligned pairs
     recur at other offsets of other candidates: each distinct one is scored once."""
@@ -53,10 +60,17 @@ def offset_scores(
         segment[j[ok]] == segment[np.broadcast_to(pairs[:, 1:], j.shape)[ok]]
     )
     scores = np.full(i.shape, np.nan, np.float32)
+    same = np.zeros(i.shape, np.float32)
     if ok.any():
         key, where = np.unique(i[ok] * n + j[ok], return_inverse=True)
-        scores[ok] = scorer.over(u).reach(key // n, key % n)[where]
-    return scores
+        fp = scorer.over(u)
+        if near:
+            p_near, p_reach = fp.near_reach(key // n, key % n)
+            same[ok] = p_near[where]
+        else:
+            p_reach = fp.reach(key // n, key % n)
+        scores[ok] = p_reach[where]
+    return (scores, same[:, window]) if near else scores
 
 
 def verify(
@@ -72,10 +86,11 @@ def verified_closures(
 ) -> tuple[np.ndarray, np.ndarray]:
     """Steps 1-4 of the module docstring -> (E, 2) pairs i < j, (E,) their verified scores."""
     pairs = mutual_neighbours(u, segment, cfg.candidates, cfg.closure_dist, cfg.min_gap)
-    score = scorer.over(u).near(pairs[:, 0], pairs[:, 1])  # both orders, batched by the head
+    # steps 2 and 3 in one pass of the head: the candidates are the aligned pairs at o = 0
+    aligned, score = offset_scores(scorer, u, segment, pairs, cfg.window, near=True)
     keep = score >= cfg.closure_p
     pairs, score = pairs[keep], score[keep]
-    checked = verify(scorer, u, segment, pairs, cfg.window)  # the head batches its own pairs
+    checked = np.nanmedian(aligned[keep], axis=1)
     ok = checked >= cfg.closure_p
     pairs, checked = pairs[ok], np.minimum(checked[ok], score[ok])
     best = np.argsort(-checked, kind="stable")
@@ -105,8 +120,10 @@ def per_frame(order: np.ndarray, pairs: np.ndarray, limit: int, n: int) -> np.nd
 BUILD = 3
 """The build's version, in the cache key: 2 since the blocked top-k and the head on pairs by
 index, 3 since the neighbours are decided in float64 (neighbours.py), which can change a
-candidate where two similarities tie in float32. A cache of an earlier build is not reused, so
-a graph never depends on which code built the cache beside the data."""
+candidate where two similarities tie in float32, and the candidates' P(same place) comes from
+the verification's pass of the head (other batches: other rounding, by about 1e-7). A cache
+of an earlier build is not reused, so a graph never depends on which code built the cache
+beside the data."""
 
 
 def cache_key(u: np.ndarray, scorer: HeadScore, cfg: NavConfig) -> str:

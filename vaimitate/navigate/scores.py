@@ -76,6 +76,10 @@ class FramePairs:
         """(N,), (N,) frame indices -> (N,) P(reachable), both orders averaged."""
         return both_ways(self.scorer.reach, self.u[i], self.u[j])
 
+    def near_reach(self, i: Array, j: Array) -> tuple[Array, Array]:
+        """(N,), (N,) frame indices -> (N,) ``near`` and (N,) ``reach`` of the same pairs."""
+        return self.near(i, j), self.reach(i, j)
+
 
 class HeadPairs(FramePairs):
     """The reach head on pairs by index, both orders at once. Its first layer reads
@@ -104,19 +108,26 @@ class HeadPairs(FramePairs):
         p = self.rest(pre).float().softmax(-1)
         return 0.5 * (p[: len(ti)] + p[len(ti) :])
 
-    def _bins(self, i: Array, j: Array, upto: int) -> Array:
-        """P(gap bin <= upto), in batches: bounded memory however many pairs."""
-        out = [
-            self._probs(i[lo : lo + self.BATCH], j[lo : lo + self.BATCH])[:, : upto + 1].sum(1)
-            for lo in range(0, len(i), self.BATCH)
-        ]
-        return torch.cat(out).numpy() if out else np.zeros(0, np.float32)
+    def _bins(self, i: Array, j: Array, upto: int, cumulative: bool = False) -> Array:
+        """(N,) P(gap bin <= upto), or with ``cumulative`` (N, upto + 1) P(bin <= b) for every
+        b <= upto; in batches: bounded memory however many pairs."""
+        out = []
+        for lo in range(0, len(i), self.BATCH):
+            p = self._probs(i[lo : lo + self.BATCH], j[lo : lo + self.BATCH])[:, : upto + 1]
+            out.append(p.cumsum(1) if cumulative else p.sum(1))
+        shape = (0, upto + 1) if cumulative else (0,)
+        return torch.cat(out).numpy() if out else np.zeros(shape, np.float32)
 
     def near(self, i: Array, j: Array) -> Array:
         return self._bins(i, j, 0)
 
     def reach(self, i: Array, j: Array) -> Array:
         return self._bins(i, j, 1)
+
+    def near_reach(self, i: Array, j: Array) -> tuple[Array, Array]:
+        """Both from one pass: they are gap bin 0 and bins 0-1 of the same probabilities."""
+        upto = self._bins(i, j, 1, cumulative=True)  # (N, 2)
+        return upto[:, 0], upto[:, 1]
 
 
 class FeatureScore(HeadScore):
