@@ -14,6 +14,7 @@ from typer.testing import CliRunner
 from vaimitate.cli import app
 from vaimitate.config import NavConfig
 from vaimitate.learn.fit import load_system
+from vaimitate.navigate import graph
 from vaimitate.navigate.memory import SAME_PLACE, TopoMemory
 from vaimitate.navigate.nav_build import make_nav_agent
 from vaimitate.navigate.neighbours import coarse_dtype, mutual_neighbours, nearest
@@ -171,3 +172,23 @@ def test_a_damaged_closures_cache_is_rebuilt(
     again = make_nav_agent(system, ckpt, cfg).memory
     assert np.array_equal(again.pairs, first.pairs) and len(first.pairs) > 0
     assert np.array_equal(np.load(cache), first.pairs)  # and written back whole
+
+
+def test_the_closures_cache_is_keyed_by_the_code_that_builds_it(
+    dataset_copy: Path, tiny_checkpoints: dict[str, Path], monkeypatch
+) -> None:
+    """A cache written by other build code is never read: round 13 read one written between two
+    commits (graph.BUILD_CODE). The key holds every module's source and the torch version."""
+    code = graph.build_code()
+    for name in graph.BUILD_CODE:
+        assert (Path(graph.__file__).parent / name).read_bytes() in code
+    assert torch.__version__.encode() in code
+    ckpt = tiny_checkpoints["ours"]
+    system = load_system(ckpt)
+    cfg = NavConfig(data=str(dataset_copy), closures="mutual", closure_dist=2.0)
+    make_nav_agent(system, ckpt, cfg)
+    before = {p.name for p in (dataset_copy / ".cache").glob("nav-closures-*.npy")}
+    monkeypatch.setattr(graph, "build_code", lambda: code + b"# an edit")
+    make_nav_agent(system, ckpt, cfg)
+    after = {p.name for p in (dataset_copy / ".cache").glob("nav-closures-*.npy")}
+    assert len(after - before) == 1  # built anew under its own key

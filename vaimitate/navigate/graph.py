@@ -117,18 +117,22 @@ def per_frame(order: np.ndarray, pairs: np.ndarray, limit: int, n: int) -> np.nd
     return order[kept]
 
 
-BUILD = 3
-"""The build's version, in the cache key: 2 since the blocked top-k and the head on pairs by
-index, 3 since the neighbours are decided in float64 (neighbours.py), which can change a
-candidate where two similarities tie in float32, and the candidates' P(same place) comes from
-the verification's pass of the head (other batches: other rounding, by about 1e-7). A cache
-of an earlier build is not reused, so a graph never depends on which code built the cache
-beside the data."""
+BUILD_CODE = ("graph.py", "neighbours.py", "scores.py", "memory.py")
+"""The modules whose code decides the closures: their source is in the cache key. A version
+number bumped by hand was not enough: round 13's seed-0 reported runs read a cache written by
+a working copy between two commits, with the version already bumped, and the committed code
+builds 1,852 other closures of the 50,000 there (docs/nav-study.md, round 14)."""
+
+
+def build_code() -> bytes:
+    """The source of ``BUILD_CODE`` and the torch version (its kernels round the scores)."""
+    here = Path(__file__).parent
+    return b"".join((here / name).read_bytes() for name in BUILD_CODE) + torch.__version__.encode()
 
 
 def cache_key(u: np.ndarray, scorer: HeadScore, cfg: NavConfig) -> str:
-    """Features, heads, every closure setting and the build's version: a change in any one
-    builds anew."""
+    """Features, heads, every closure setting and the build's code (``build_code``): a change in
+    any one builds anew."""
     key = hashlib.sha256(u.tobytes())
     buf = io.BytesIO()
     torch.save(scorer.heads.state_dict(), buf)
@@ -143,9 +147,9 @@ def cache_key(u: np.ndarray, scorer: HeadScore, cfg: NavConfig) -> str:
         cfg.closure_p,
         cfg.max_closures,
         *((cfg.closures_per_frame,) if cfg.closures_per_frame else ()),
-        BUILD,
     )
     key.update(repr(settings).encode())
+    key.update(build_code())
     return key.hexdigest()[:16]
 
 
