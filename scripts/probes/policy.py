@@ -5,6 +5,7 @@
     python scripts/probes/policy.py runs/ours-c-n/checkpoints/last.ckpt --epochs 8 --mlp
     python scripts/probes/policy.py runs/ours-c-n/checkpoints/last.ckpt --epochs 8 --no-prev
     python scripts/probes/policy.py runs/ours-c-n/checkpoints/last.ckpt --epochs 8 --last-only
+    python scripts/probes/policy.py runs/ours-c-n/checkpoints/last.ckpt --epochs 8 --next-frame
 
 Prints validation accuracy per epoch, overall and for the last steps of the window (the last
 column is the step whose goal is the next frame). Compare with ``--no-goal`` (goal zeroed) and
@@ -13,7 +14,10 @@ the LSTM, so that comparing the view with the goal is one layer away. ``--no-pre
 the previous action (no copy shortcut). ``--last-only`` is the positive control: it trains and
 scores only the window's last step, whose goal is the next frame, which is the inverse model's
 task; the inverse model's accuracy on the same pairs is printed beside it. A policy that cannot
-approach it there is at fault by design, not φ. Each epoch also prints NLL, and accuracy and NLL
+approach it there is at fault by design, not φ. But it sees a twentieth of the inverse model's
+pairs (one step a window), so ``--next-frame`` gives it the inverse model's data: every step's
+goal is that step's next frame (h = 1 at every step), and the inverse model is scored on the
+same pairs. Each epoch also prints NLL, and accuracy and NLL
 on the switch steps (a_t ≠ a_{t−1}), where copying scores 0.
 """
 
@@ -40,7 +44,8 @@ class MLPPolicy(nn.Module):
 
     def forward(self, phi: Tensor, goal: Tensor, prev: Tensor) -> tuple[Tensor, None]:
         """phi: (B, T, D), goal: (B, D), prev: (B, T) -> logits (B, T, 4)."""
-        goal = goal[:, None].expand(-1, phi.shape[1], -1)
+        if goal.dim() == 2:  # one goal per window, or (B, T, D): one a step (--next-frame)
+            goal = goal[:, None].expand(-1, phi.shape[1], -1)
         x = self.pre(torch.cat([phi, goal, goal - phi], dim=-1))
         out, _ = self.lstm(torch.cat([x, prev_action_one_hot(prev)], dim=-1))
         return self.out(out), None
@@ -54,6 +59,9 @@ def main() -> None:
     ap.add_argument("--mlp", action="store_true", help="MLP over [φ, goal, goal − φ] first")
     ap.add_argument("--no-prev", action="store_true", help="never feed the previous action")
     ap.add_argument("--last-only", action="store_true", help="positive control: last step only")
+    ap.add_argument(
+        "--next-frame", action="store_true", help="positive control: every goal the next frame"
+    )
     args = ap.parse_args()
     torch.manual_seed(0)
     system, dm = load(args)
@@ -67,17 +75,24 @@ def main() -> None:
                 prev, action, obs = b.prev_action, b.action, phi[:, :-1]
                 if args.last_only:  # (B, 1, ...): the step whose goal is the next frame
                     obs, prev, action = obs[:, -1:], prev[:, -1:], action[:, -1:]
+                if args.next_frame:  # (B, T, D): each step's goal is its next frame
+                    goal = phi[:, 1:]
                 if args.no_prev:
                     prev = torch.full_like(prev, -1)
                 out.append((obs, goal, prev, action, b.prev_action[:, -obs.shape[1] :]))
         return out
 
     train, val = features(dm.train_dataloader()), features(dm.val_dataloader())
-    with torch.no_grad():  # the reference: the inverse model on the last step's pairs
-        inv = torch.cat(
-            [system.inverse(p[:, -1], g).argmax(-1) == a[:, -1] for p, g, _, a, _ in val]
-        )
-    print(f"inverse model on the last step's (view, goal) pairs: {inv.float().mean():.3f}")
+    with torch.no_grad():  # the reference: the inverse model on the (view, next frame) pairs
+        if args.next_frame:  # every step's
+            inv = torch.cat(
+                [(system.inverse(p, g).argmax(-1) == a).flatten() for p, g, _, a, _ in val]
+            )
+        else:  # the last step's
+            inv = torch.cat(
+                [system.inverse(p[:, -1], g).argmax(-1) == a[:, -1] for p, g, _, a, _ in val]
+            )
+    print(f"inverse model on the (view, next frame) pairs scored: {inv.float().mean():.3f}")
     policy = MLPPolicy(system.cfg.dim) if args.mlp else Policy(system.cfg.dim)
     init_weights(policy)
     opt = torch.optim.Adam(policy.parameters(), lr=args.lr)
