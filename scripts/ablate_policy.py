@@ -57,6 +57,7 @@ ROWS: dict[str, list[str]] = {
     # window's odometry (learn/homing.py) instead of the random explorer's action; no L_C (it
     # would pull the policy back to the recorded action) and no previous-action input (the
     # recorded a_{t-1} is not the move the agent made)
+    "next-goal": ["--set", "next_goal_weight=1"],
     "homing": [*("--set", "policy_target=odometry", "--set", "eta=0", "--set", "prev_action=none")],
     "mlp-homing": [
         *("--set", "policy_target=odometry", "--set", "eta=0", "--set", "prev_action=none"),

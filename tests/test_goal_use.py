@@ -96,6 +96,28 @@ def test_the_mlp_policy_is_memoryless_and_trains() -> None:
     assert all(p.grad is not None for p in system.policy.parameters())
 
 
+def test_next_goal_weight_adds_the_policy_on_next_frame_goals() -> None:
+    """The term is the policy's cross-entropy with each step's next frame as its goal, weighted
+    into the loss; off, there is no such term and the loss is today's."""
+    batch = random_window(3, 7)
+    off = VARSystem(FitConfig(dim=8))
+    on = VARSystem(FitConfig(dim=8, next_goal_weight=2.0))
+    on.load_state_dict(off.state_dict())  # the same weights: only the term differs
+    a, b = off.compute_losses(batch), on.compute_losses(batch)
+    assert "next_goal" not in a.terms
+    with torch.no_grad():
+        phi = b.phi  # (B, T + 1, D)
+        logits, _ = on.policy(phi[:, :-1], phi[:, 1:], batch.prev_action)
+        want = torch.nn.functional.cross_entropy(logits.flatten(0, 1), batch.action.flatten())
+    assert torch.allclose(b.terms["next_goal"], want)
+    assert torch.allclose(b.loss, a.loss + 2.0 * want)
+    # the window's last-frame goal would give another value: the term reads the next frames
+    with torch.no_grad():
+        last, _ = on.policy(phi[:, :-1], phi[:, -1], batch.prev_action)
+    other = torch.nn.functional.cross_entropy(last.flatten(0, 1), batch.action.flatten())
+    assert not torch.allclose(other, want)
+
+
 def test_consistency_in_the_papers_units_is_d_times_the_mean() -> None:
     g = torch.Generator().manual_seed(0)
     pred, target = torch.randn(5, 32, generator=g), torch.randn(5, 32, generator=g)
@@ -141,6 +163,8 @@ def test_datamodule_goals_come_from_further_along_the_segment(tiny_dataset: Path
     [
         ("prev_action=sometimes", "unknown prev_action 'sometimes' (valid: dropout, keep, none)"),
         ("prev_dropout=1.5", "prev_dropout must be in [0, 1]"),
+        ("next_goal_weight=-1", "next_goal_weight must be >= 0 and finite, got -1"),
+        ("next_goal_weight=nan", "next_goal_weight must be >= 0 and finite, got nan"),
         ("policy_net=gru", "unknown policy_net 'gru' (valid: lstm, mlp)"),
         ("consistency_units=bits", "unknown consistency_units 'bits' (valid: mean, sum)"),
         ("goal_horizon=5", "goal_horizon must be 0 (the window's last frame) or at least window"),

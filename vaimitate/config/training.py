@@ -117,6 +117,12 @@ class FitConfig:
     the paper's behaviour cloning) or odometry (the first move toward the goal frame by the
     window's integrated actions, learn/homing.py: a goal-directed label at every step; needs
     goal_horizon=0; a positive control for the policy, not the paper's method)"""
+    next_goal_weight: float = 0.0
+    """weight of a second action cross-entropy of the policy, on every step with that step's
+    next frame as its goal (h = 1 at every step: the inverse model's pairs; a zero LSTM state;
+    the recorded actions). 0 = off (the paper). On the paper's windows only one step of T has
+    its goal next, and the policy reaches 0.72 there against the inverse model's 0.93; trained
+    on next-frame goals alone it reaches 0.98 (scripts/probes/policy.py --next-frame)"""
     policy_state: str = "reset"
     """the policy's LSTM state in training: reset (every window from zeros, T steps at most)
     or carry (truncated BPTT: batches are lanes of each segment's consecutive windows and the

@@ -2,7 +2,9 @@
 
 Per batch of B windows of T transitions (eq. 11, plus the policy's action cross-entropy):
 
-    loss = β L_F + (1 − β) L_I + η L_C + action_weight · L_action
+    loss = β L_F + (1 − β) L_I + η L_C + action_weight · L_action [+ next_goal_weight · L_next]
+
+(L_next: the policy's cross-entropy with every step's next frame as its goal; off by default)
 
 where L_F is the forward loss named by ``cfg.loss`` (``FORWARD_LOSSES``). The Inverse baseline
 learns no forward model and no policy: its loss is L_I alone. Validation also fits the stop
@@ -53,7 +55,8 @@ class StepOutput(NamedTuple):
 
     loss: Tensor
     terms: dict[str, Tensor]
-    """unweighted named terms: forward, forward_regression, ..., inverse, consistency, action"""
+    """unweighted named terms: forward, forward_regression, ..., inverse, consistency, action,
+    next_goal (with next_goal_weight > 0)"""
     phi: Tensor
     """(B, T+1, D) φ of every frame"""
     action: Tensor
@@ -187,6 +190,10 @@ class VARSystem(L.LightningModule):
                 cfg.action_weight,
             ),
         }
+        if cfg.next_goal_weight > 0:  # every step's goal its next frame: h = 1 throughout
+            next_logits, _ = self.policy(phi[:, :-1], phi[:, 1:], prev)  # (B, T, 4)
+            next_ce = losses.action_ce(next_logits.flatten(0, 1), action)
+            terms["next_goal"] = (next_ce, cfg.next_goal_weight)
         loss = weighted_sum(terms)
         named = {name: v for name, (v, _) in terms.items()}
         named.update({f"forward_{name}": v for name, (v, _) in parts.items()})

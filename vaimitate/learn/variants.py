@@ -64,5 +64,7 @@ def check_fit_config(cfg: FitConfig) -> None:
         raise ValueError(
             "policy_target=odometry needs goal_horizon=0 (the window's actions reach s_T only)"
         )
+    if not 0.0 <= cfg.next_goal_weight < float("inf"):  # also rejects NaN
+        raise ValueError(f"next_goal_weight must be >= 0 and finite, got {cfg.next_goal_weight}")
     if not 0.0 <= cfg.prev_dropout <= 1.0:
         raise ValueError(f"prev_dropout must be in [0, 1], got {cfg.prev_dropout}")
