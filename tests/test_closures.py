@@ -8,8 +8,8 @@ import numpy as np
 import torch
 
 from vaimitate.models.reach import PairHeads
-from vaimitate.navigate.graph import both_ways, offset_scores
-from vaimitate.navigate.scores import FramePairs, HeadPairs, HeadScore
+from vaimitate.navigate.graph import near_and_offset_scores, offset_scores
+from vaimitate.navigate.scores import FramePairs, HeadPairs, HeadScore, both_ways
 
 
 def _unit(rng: np.random.Generator, n: int, d: int) -> np.ndarray:
@@ -67,7 +67,7 @@ def test_offset_scores_score_each_aligned_pair_as_the_plain_loop_does() -> None:
     assert np.isnan(want).sum() > 5 and (~np.isnan(want[:, window])).all()  # edges, o = 0
     assert np.allclose(got[~np.isnan(got)], want[~np.isnan(want)], atol=1e-6)
     # with near: the same reach scores, and the pairs' own P(same place) from the same pass
-    again, near = offset_scores(scorer, u, segment, pairs, window, near=True)
+    again, near = near_and_offset_scores(scorer, u, segment, pairs, window)
     assert np.array_equal(again, got, equal_nan=True)
     assert np.allclose(near, both_ways(scorer.near, u[pairs[:, 0]], u[pairs[:, 1]]), atol=1e-6)
     assert not np.allclose(near, got[:, window])  # near is bin 0 alone, not reach: it can fail

@@ -32,10 +32,10 @@ import torch
 from vaimitate.config import NavConfig
 from vaimitate.data.frames import load_catalog
 from vaimitate.learn.fit import load_system
-from vaimitate.navigate.graph import both_ways, per_frame, verified_closures
+from vaimitate.navigate.graph import per_frame, verified_closures
 from vaimitate.navigate.nav_build import node_features
 from vaimitate.navigate.neighbours import coarse_dtype, mutual_neighbours, nearest
-from vaimitate.navigate.scores import HeadScore
+from vaimitate.navigate.scores import HeadScore, both_ways
 
 
 def plain_mutual(u: np.ndarray, segment: np.ndarray, k: int, max_dist: float, gap: int):

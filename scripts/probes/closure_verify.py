@@ -28,10 +28,10 @@ from vaimitate.config import NavConfig
 from vaimitate.data.frames import load_catalog
 from vaimitate.learn.fit import load_system
 from vaimitate.navigate.diagnosis import pose_error
-from vaimitate.navigate.graph import both_ways, offset_scores, per_frame
+from vaimitate.navigate.graph import offset_scores, per_frame
 from vaimitate.navigate.nav_build import node_features
 from vaimitate.navigate.neighbours import mutual_neighbours
-from vaimitate.navigate.scores import SCORES
+from vaimitate.navigate.scores import SCORES, both_ways
 
 sys.path.insert(0, str(Path(__file__).parent))
 from closures import largest_component  # noqa: E402  scripts/probes/closures.py

@@ -25,11 +25,11 @@ from vaimitate.config import NavConfig
 from vaimitate.data.frames import load_catalog
 from vaimitate.learn.fit import load_system
 from vaimitate.navigate.diagnosis import pose_error
-from vaimitate.navigate.graph import both_ways, verify
+from vaimitate.navigate.graph import verify
 from vaimitate.navigate.memory import TopoMemory
 from vaimitate.navigate.nav_build import node_features
 from vaimitate.navigate.neighbours import mutual_neighbours
-from vaimitate.navigate.scores import SCORES
+from vaimitate.navigate.scores import SCORES, both_ways
 
 
 def candidates(u: np.ndarray, segment: np.ndarray, k: int, stride: int, min_gap: int) -> np.ndarray:

@@ -24,7 +24,6 @@ from __future__ import annotations
 
 import hashlib
 import io
-import os
 from pathlib import Path
 
 import numpy as np
@@ -32,45 +31,56 @@ import torch
 
 from vaimitate.config import NavConfig
 from vaimitate.data.frames import Catalog
-from vaimitate.navigate.memory import TopoMemory, load_pairs
+from vaimitate.navigate.memory import TopoMemory, load_pairs, save_atomic
 from vaimitate.navigate.neighbours import mutual_neighbours
-from vaimitate.navigate.scores import HeadScore, both_ways  # noqa: F401 (probes import it here)
+from vaimitate.navigate.scores import HeadScore
 
 
-def offset_scores(
-    scorer: HeadScore,
-    u: np.ndarray,
-    segment: np.ndarray,
-    pairs: np.ndarray,
-    window: int,
-    near: bool = False,
-) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
-    """(C, 2) pairs -> (C, 2 window + 1) P(reachable) of the aligned pairs (i + o, j + o), o in
-    -window..window; NaN where an offset leaves either segment (o = 0 never does). With
-    ``near``, also (C,) P(the same place) of the pairs themselves, from the same pass of the
-    head (both are gap bins of one set of probabilities).
+def _aligned(
+    segment: np.ndarray, pairs: np.ndarray, window: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(C, 2) pairs -> ok (C, 2 window + 1): the offsets o in -window..window where (i + o,
+    j + o) stays inside both segments (o = 0 always does); the distinct aligned pairs (K,) i
+    and (K,) j; and (ok.sum(),) each ok entry's index among them.
 
     Candidates come in runs along a revisit ((i, j), (i + 1, j + 1), ...), so most aligned pairs
     recur at other offsets of other candidates: each distinct one is scored once."""
-    n = len(u)
+    n = len(segment)
     offsets = np.arange(-window, window + 1)
     i, j = pairs[:, :1] + offsets, pairs[:, 1:] + offsets  # (C, 2 window + 1) each
     ok = (i >= 0) & (j < n) & (i < n) & (j >= 0)
     ok[ok] &= (segment[i[ok]] == segment[np.broadcast_to(pairs[:, :1], i.shape)[ok]]) & (
         segment[j[ok]] == segment[np.broadcast_to(pairs[:, 1:], j.shape)[ok]]
     )
-    scores = np.full(i.shape, np.nan, np.float32)
-    same = np.zeros(i.shape, np.float32)
-    if ok.any():
-        key, where = np.unique(i[ok] * n + j[ok], return_inverse=True)
-        fp = scorer.over(u)
-        if near:
-            p_near, p_reach = fp.near_reach(key // n, key % n)
-            same[ok] = p_near[where]
-        else:
-            p_reach = fp.reach(key // n, key % n)
-        scores[ok] = p_reach[where]
-    return (scores, same[:, window]) if near else scores
+    key, where = np.unique(i[ok] * n + j[ok], return_inverse=True)
+    return ok, key // n, key % n, where.ravel()
+
+
+def offset_scores(
+    scorer: HeadScore, u: np.ndarray, segment: np.ndarray, pairs: np.ndarray, window: int
+) -> np.ndarray:
+    """(C, 2) pairs -> (C, 2 window + 1) P(reachable) of the aligned pairs (i + o, j + o), o in
+    -window..window; NaN where an offset leaves either segment (o = 0 never does)."""
+    ok, i, j, where = _aligned(segment, pairs, window)
+    scores = np.full(ok.shape, np.nan, np.float32)
+    if len(i):
+        scores[ok] = scorer.over(u).reach(i, j)[where]
+    return scores
+
+
+def near_and_offset_scores(
+    scorer: HeadScore, u: np.ndarray, segment: np.ndarray, pairs: np.ndarray, window: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """(C, 2) pairs -> ``offset_scores`` and (C,) P(the same place) of the pairs themselves,
+    from one pass of the head: they are gap bins of the same probabilities, and each pair is
+    its own aligned pair at o = 0."""
+    ok, i, j, where = _aligned(segment, pairs, window)
+    scores = np.full(ok.shape, np.nan, np.float32)
+    same = np.zeros(ok.shape, np.float32)
+    if len(i):
+        p_near, p_reach = scorer.over(u).near_reach(i, j)
+        scores[ok], same[ok] = p_reach[where], p_near[where]
+    return scores, same[:, window]
 
 
 def verify(
@@ -86,8 +96,7 @@ def verified_closures(
 ) -> tuple[np.ndarray, np.ndarray]:
     """Steps 1-4 of the module docstring -> (E, 2) pairs i < j, (E,) their verified scores."""
     pairs = mutual_neighbours(u, segment, cfg.candidates, cfg.closure_dist, cfg.min_gap)
-    # steps 2 and 3 in one pass of the head: the candidates are the aligned pairs at o = 0
-    aligned, score = offset_scores(scorer, u, segment, pairs, cfg.window, near=True)
+    aligned, score = near_and_offset_scores(scorer, u, segment, pairs, cfg.window)  # steps 2, 3
     keep = score >= cfg.closure_p
     pairs, score = pairs[keep], score[keep]
     checked = np.nanmedian(aligned[keep], axis=1)
@@ -165,10 +174,7 @@ def build_graph(
             pairs = mutual_neighbours(u, cat.segment, cfg.candidates, cfg.closure_dist, cfg.min_gap)
         else:
             pairs, _ = verified_closures(scorer, u, cat.segment, cfg)
-        cache.parent.mkdir(exist_ok=True)
-        tmp = cache.with_suffix(f".{os.getpid()}.tmp.npy")  # per process: two runs may race
-        np.save(tmp, pairs)
-        tmp.replace(cache)  # atomic: an interrupted save never leaves a truncated cache
+        save_atomic(cache, pairs)
     graph = TopoMemory.build(u, cat.action, pairs, cfg.closure_cost, source=folder)
     graph.segment = cat.segment
     return graph

@@ -19,6 +19,7 @@ al., 2018), and plans on it. Everything in it is learned or recorded; no pose is
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -46,6 +47,15 @@ def load_pairs(path: Path) -> np.ndarray | None:
         return None
     ok = pairs.ndim == 2 and pairs.shape[1] == 2 and np.issubdtype(pairs.dtype, np.integer)
     return pairs if ok else None
+
+
+def save_atomic(path: Path, array: np.ndarray) -> None:
+    """``np.save`` by way of a per-process temporary file and a rename: an interrupted save
+    never leaves a truncated cache, and two runs writing the same cache do not collide."""
+    path.parent.mkdir(exist_ok=True)
+    tmp = path.with_suffix(f".{os.getpid()}.tmp.npy")
+    np.save(tmp, array)
+    tmp.replace(path)
 
 
 def top_k(sim: np.ndarray, k: int) -> np.ndarray:

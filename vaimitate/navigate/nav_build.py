@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import functools
 import hashlib
-import os
 from collections.abc import Callable
 from pathlib import Path
 
@@ -29,6 +28,7 @@ from vaimitate.navigate import posegraph
 from vaimitate.navigate.filter_agent import FilterNavAgent
 from vaimitate.navigate.graph import build_graph
 from vaimitate.navigate.macro_agent import MacroNavAgent
+from vaimitate.navigate.memory import save_atomic
 from vaimitate.navigate.nav_agent import NavAgent
 from vaimitate.navigate.scores import SCORES
 from vaimitate.navigate.stopping import STOP_SCORES
@@ -139,10 +139,7 @@ def _cached(cache: Path, rows: int, compute: Callable[[], np.ndarray]) -> np.nda
     except (OSError, ValueError, EOFError):
         pass
     out = compute()
-    cache.parent.mkdir(exist_ok=True)
-    tmp = cache.with_suffix(f".{os.getpid()}.tmp.npy")  # per process: two runs may race
-    np.save(tmp, out)
-    tmp.replace(cache)
+    save_atomic(cache, out)
     return out
 
 

@@ -61,9 +61,10 @@ def nearest(
     xc, x64 = x.to(coarse), x.double()
     knn = torch.empty(n, k, dtype=torch.int64)
     val = torch.empty(n, k, dtype=torch.float64)
+    every = n < (k + 1) * block  # too few blocks to choose from: every column is a candidate
     for lo in range(0, n, chunk):
         c = min(chunk, n - lo)
-        if n < (k + 1) * block:  # too few blocks to choose from: every column is a candidate
+        if every:
             rr, cc = (
                 t.flatten() for t in torch.meshgrid(torch.arange(c), torch.arange(n), indexing="ij")
             )
@@ -100,9 +101,8 @@ def _candidates(
     hit = blocks[r, bi].float() >= thr[r, None]  # (m blocks, block)
     rr = r[:, None].expand(-1, block)[hit]
     cc = (bi[:, None] * block + torch.arange(block))[hit]
-    tr, tc = (s[:, whole:].float() >= thr[:, None]).nonzero(
-        as_tuple=True
-    )  # columns past the blocks
+    past = s[:, whole:].float() >= thr[:, None]  # the columns past the last whole block
+    tr, tc = past.nonzero(as_tuple=True)
     return torch.cat([rr, tr]), torch.cat([cc, tc + whole])
 
 

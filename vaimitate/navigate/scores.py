@@ -108,25 +108,24 @@ class HeadPairs(FramePairs):
         p = self.rest(pre).float().softmax(-1)
         return 0.5 * (p[: len(ti)] + p[len(ti) :])
 
-    def _bins(self, i: Array, j: Array, upto: int, cumulative: bool = False) -> Array:
-        """(N,) P(gap bin <= upto), or with ``cumulative`` (N, upto + 1) P(bin <= b) for every
-        b <= upto; in batches: bounded memory however many pairs."""
-        out = []
-        for lo in range(0, len(i), self.BATCH):
-            p = self._probs(i[lo : lo + self.BATCH], j[lo : lo + self.BATCH])[:, : upto + 1]
-            out.append(p.cumsum(1) if cumulative else p.sum(1))
-        shape = (0, upto + 1) if cumulative else (0,)
-        return torch.cat(out).numpy() if out else np.zeros(shape, np.float32)
+    def _upto(self, i: Array, j: Array, upto: int) -> Array:
+        """(N, upto + 1) P(gap bin <= b) for b = 0..upto, in batches: bounded memory however
+        many pairs."""
+        out = [
+            self._probs(i[lo : lo + self.BATCH], j[lo : lo + self.BATCH])[:, : upto + 1].cumsum(1)
+            for lo in range(0, len(i), self.BATCH)
+        ]
+        return torch.cat(out).numpy() if out else np.zeros((0, upto + 1), np.float32)
 
     def near(self, i: Array, j: Array) -> Array:
-        return self._bins(i, j, 0)
+        return self._upto(i, j, 0)[:, 0]
 
     def reach(self, i: Array, j: Array) -> Array:
-        return self._bins(i, j, 1)
+        return self._upto(i, j, 1)[:, 1]
 
     def near_reach(self, i: Array, j: Array) -> tuple[Array, Array]:
         """Both from one pass: they are gap bin 0 and bins 0-1 of the same probabilities."""
-        upto = self._bins(i, j, 1, cumulative=True)  # (N, 2)
+        upto = self._upto(i, j, 1)
         return upto[:, 0], upto[:, 1]
 
 
