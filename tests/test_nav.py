@@ -15,9 +15,11 @@ from vaimitate.cli import app
 from vaimitate.config import FitConfig, NavConfig, ReachConfig
 from vaimitate.data.frames import load_catalog
 from vaimitate.learn.fit import load_system
+from vaimitate.learn.odometry import catalog_odometry
 from vaimitate.learn.reach import FAR, Frames, controller_pairs, reach_pairs
 from vaimitate.learn.system import VARSystem
 from vaimitate.models.reach import PairHeads, gap_bins
+from vaimitate.navigate import posegraph
 from vaimitate.navigate.goal import attach_goal
 from vaimitate.navigate.graph import per_frame, verified_closures
 from vaimitate.navigate.map_home import carry
@@ -199,6 +201,25 @@ def test_the_stop_reads_only_the_best_goal_nodes_when_asked(
         agent._matched, agent._match = u, (np.array([other]), np.array([1.0]))
     assert every._at_goal(u)
     assert one._at_goal(u) == (one.to_stop[other] <= one.cfg.stop_hops)
+
+
+def test_map_check_plans_without_the_closures_the_map_rejects(
+    tiny_checkpoints: dict[str, Path], tiny_dataset: Path
+) -> None:
+    system = load_system(tiny_checkpoints["ours"])
+    # the tiny fit's head verifies no closure: mutual neighbours give the map some to test
+    every = make_nav_agent(system, tiny_checkpoints["ours"], NavConfig(closures="mutual"))
+    nav = NavConfig(closures="mutual", map_check=True)
+    checked = make_nav_agent(system, tiny_checkpoints["ours"], nav)
+    cat = load_catalog(tiny_dataset)
+    pairs = every.memory.pairs
+    _, _, kept = posegraph.solve(catalog_odometry(cat), cat.segment, pairs)
+    want = pairs[posegraph.checked(cat.segment, pairs, kept)]
+    assert len(pairs) > len(want) > 0  # some dropped, some kept
+    assert np.array_equal(checked.memory.pairs, want)
+    assert checked.memory.closures == len(want)
+    # the map is the same either way: its last solve used the kept closures alone
+    assert np.allclose(checked.map_pose, every.map_pose)
 
 
 def test_cli_nav_agent_end_to_end(tiny_checkpoints: dict[str, Path], tmp_path: Path) -> None:

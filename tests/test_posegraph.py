@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 
 from vaimitate.learn.odometry import segment_odometry
-from vaimitate.navigate.posegraph import solve
+from vaimitate.navigate.posegraph import checked, solve
 
 STEP, TURN = 0.1, 15.0
 
@@ -58,3 +58,19 @@ def test_segments_no_closure_joins_are_separate_maps() -> None:
     # no closure at all (a tiny dataset): every segment is its own map
     _, alone, kept = solve(local, segment, np.zeros((0, 2), np.int64))
     assert len(set(alone.tolist())) == 3 and kept.shape == (0,)
+
+
+def test_the_planner_keeps_what_the_map_kept_and_every_closure_within_a_segment() -> None:
+    rng = np.random.default_rng(0)
+    action, segment = _walk(rng, 300)
+    one = np.zeros_like(segment)
+    truth = segment_odometry(np.where(action == -1, 3, action), one, STEP, TURN)
+    local = segment_odometry(action, segment, STEP, TURN)
+    right = [(99, 100), (98, 100), (97, 100), (199, 200), (198, 200), (197, 200)]
+    far = int(np.argmax(np.hypot(*(truth[200:, :2] - truth[10, :2]).T))) + 200
+    inside = (20, 60)  # one segment: the map cannot test it, so it is not its to drop
+    pairs = np.array(right + [(10, far), inside])
+    _, _, kept = solve(local, segment, pairs)
+    assert not kept[-1]  # solve keeps only closures across segments ...
+    ok = checked(segment, pairs, kept)
+    assert ok.tolist() == [True] * 6 + [False, True]  # ... the planner keeps this one too

@@ -18,6 +18,10 @@ pose-graph SLAM's back end, with the segments as its rigid bodies.
    stops pulling; at the end a closure more than ``cut_m`` or ``cut_deg`` off is dropped and
    the rest solved once more. A hard cut at the first round dropped every closure where one
    wrong one had bent the first solution (tests/test_posegraph.py).
+
+The closures the map drops are mostly wrong (seed 0: 404 of 50,000, 82 % of them more than
+0.5 m or 45° apart by the recorded poses), so ``checked`` also serves the planner's graph
+(``nav.map_check``): geometric verification, as a SLAM back end's outlier rejection.
 """
 
 from __future__ import annotations
@@ -99,6 +103,14 @@ def solve(
     link = sparse.coo_matrix((np.ones(int(ok.sum())), (a[ok], b[ok])), (n, n))
     _, label = csgraph.connected_components(link, directed=False)
     return pose, label[seg], keep
+
+
+def checked(segment: np.ndarray, pairs: np.ndarray, keep: np.ndarray) -> np.ndarray:
+    """segment: (F,), pairs: (E, 2) closures, keep: (E,) ``solve``'s verdict -> (E,) bool, the
+    closures a planner may trust: those the map kept, and those within one segment (the map
+    cannot test them: a segment is rigid, and such a closure is a return within it)."""
+    pairs = np.asarray(pairs, np.int64).reshape(-1, 2)
+    return keep | (segment[pairs[:, 0]] == segment[pairs[:, 1]])
 
 
 def place(local: np.ndarray, seg: np.ndarray, phi: np.ndarray, t: np.ndarray) -> np.ndarray:
