@@ -7,7 +7,8 @@ Graph build (closures only, no cache): ours is the verified closures (chunked to
 the head on each, the aligned-window check); the bare one is the unverified mutual nearest
 neighbours over the same features (the same F x F similarities, no head, no check).
 The metric map (posegraph.py, for ``nav.map_home``) against the bare path it starts from,
-each segment's odometry alone. Per view: ours is ``NavAgent.act`` (encode, re-localise, stop
+each segment's odometry alone; ``map_check_s`` the planner's graph rebuilt without the closures
+the map drops (``nav.map_check``). Per view: ours is ``NavAgent.act`` (encode, re-localise, stop
 test, plan, waypoint, controller) on recorded views of the dataset; the bare one is what every
 learned agent pays per view, the encoding (φ, or the reach stage's pixel encoder: what the
 nodes hold) and one similarity search over the nodes. Rendering is left out of both.
@@ -29,7 +30,7 @@ from vaimitate.learn.odometry import catalog_odometry
 from vaimitate.learn.reach_stage import reads_rgb, stage_frames, view_features
 from vaimitate.navigate import posegraph
 from vaimitate.navigate.graph import per_frame, verified_closures
-from vaimitate.navigate.memory import top_k
+from vaimitate.navigate.memory import TopoMemory, top_k
 from vaimitate.navigate.nav_build import make_nav_agent, node_features
 from vaimitate.navigate.neighbours import mutual_neighbours
 from vaimitate.navigate.scores import HeadScore
@@ -63,8 +64,12 @@ def main(argv: list[str] | None = None) -> dict:
     catalog_odometry(cat)
     bare_map = time.perf_counter() - start
     start = time.perf_counter()  # the metric map nav.map_home homes on (posegraph.py)
-    posegraph.solve(local, cat.segment, pairs)
+    _, _, kept = posegraph.solve(local, cat.segment, pairs)
     map_s = time.perf_counter() - start
+    start = time.perf_counter()  # nav.map_check: the planner's graph without what it drops
+    checked = pairs[posegraph.checked(cat.segment, pairs, kept)]
+    TopoMemory.build(u, cat.action, checked, cfg.closure_cost)
+    check_s = time.perf_counter() - start
 
     agent = make_nav_agent(system, args.checkpoint, cfg)
     kind = "rgb" if reads_rgb(system.reach_heads) else "pixels"  # what the agent's views are
@@ -90,6 +95,8 @@ def main(argv: list[str] | None = None) -> dict:
         "per_frame_s": round(spread_s, 3),
         "map_s": round(map_s, 2),
         "bare_odometry_s": round(bare_map, 3),
+        "map_check_s": round(check_s, 3),
+        "map_checked_closures": len(checked),
         "closures": len(pairs),
         "bare_closures": len(mutual),
         "ratio_build_vs_bare": round(ours_build / max(bare_build, 1e-9), 3),

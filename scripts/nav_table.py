@@ -11,6 +11,7 @@ Then, per method and episode file, the pooled successes over its seeds.
 from __future__ import annotations
 
 import json
+import re
 import sys
 from pathlib import Path
 
@@ -78,34 +79,21 @@ def main() -> None:
         ]
         print("| " + " | ".join(cells) + " |")
     print()
-    groups = (
-        ("px-ours", "Ours-C-N+nav(pixels)"),
-        ("rgb-ours", "Ours-C-N+nav(rgb)"),
-        ("nav-ours", "Ours-C-N+nav"),
-        ("nav-zsi", "ZSI+nav"),
-        ("nav-inverse", "Inverse+nav"),
-    )
-    for prefix, label in groups:
-        # -cap100k: the headline runs of the last round, before nav.max_closures=50000
-        # -cap50k: the last round's, before nav.closures_per_frame=3
-        # dev, dev2, near: the tuning files and the stop's sanity file (round 6)
-        for episodes in (
-            *("default", "extended", "default-cap50k", "extended-cap50k"),
-            *("default-cap100k", "extended-cap100k", "dev", "dev2", "near"),
-        ):
-            seeds = [
-                r
-                for r in rows
-                if r["name"].startswith(f"{prefix}-s") and r["name"].endswith(f"-{episodes}")
-            ]
-            if seeds:
-                k, n = sum(r["k"] for r in seeds), sum(r["n"] for r in seeds)
-                lo, hi = wilson(k, n)
-                each = ", ".join(f"{r['k']}/{r['n']}" for r in seeds)
-                print(
-                    f"- {label} on {episodes}: {k}/{n} [{lo:.2f}, {hi:.2f}], mean success "
-                    f"{k / n:.3f} over {len(seeds)} seeds ({each})"
-                )
+    # pooled over seeds: every run named <prefix>-s<seed>-<rest> (rest: the episode file and
+    # any tag, e.g. px-ours-s0-dev-r15-mc), one line per (prefix, rest)
+    groups: dict[tuple[str, str], list[dict]] = {}
+    for r in rows:
+        m = re.match(r"^(.*)-s(\d+)-(.*)$", r["name"])
+        if m:
+            groups.setdefault((m.group(1), m.group(3)), []).append(r)
+    for (prefix, rest), seeds in sorted(groups.items()):
+        k, n = sum(r["k"] for r in seeds), sum(r["n"] for r in seeds)
+        lo, hi = wilson(k, n)
+        each = ", ".join(f"{r['k']}/{r['n']}" for r in seeds)
+        print(
+            f"- {seeds[0]['method']} ({prefix}) on {rest}: {k}/{n} [{lo:.2f}, {hi:.2f}], mean "
+            f"success {k / n:.3f} over {len(seeds)} seeds ({each})"
+        )
 
 
 if __name__ == "__main__":

@@ -1,7 +1,7 @@
 """Probe: can the metric map tell the graph's wrong loop closures from the right ones?
 
     .venv/bin/python scripts/probes/map_closures.py runs/px-ours-s0/checkpoints/last.ckpt \
-        --data data/exploration
+        --data data/exploration [--max-closures 75000]
 
 The nav agent's metric map (navigate/posegraph.py) places every segment by the graph's loop
 closures, reweights them robustly and, at the end, marks as dropped every closure its solution
@@ -73,8 +73,9 @@ def main() -> None:
     ap.add_argument("--data", type=Path, default=Path("data/exploration"))
     ap.add_argument("--inject", type=int, default=2000, help="wrong closures, positive control")
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--max-closures", type=int, default=NavConfig.max_closures)
     args = ap.parse_args()
-    cfg = NavConfig()
+    cfg = NavConfig(max_closures=args.max_closures)
     system = load_system(args.checkpoint)
     cat = load_catalog(args.data)
     _, u = node_features(system, args.checkpoint, args.data, cat)

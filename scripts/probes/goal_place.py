@@ -1,0 +1,127 @@
+"""Goal-place probe: where does the metric map put the goal, for each way of reading its nodes?
+
+    .venv/bin/python scripts/probes/goal_place.py runs/px-ours-s0/checkpoints/last.ckpt \
+        --n 500 --seed 0 > results/probes/goal-place-s0.txt
+    .venv/bin/python scripts/probes/goal_place.py runs/px-ours-s0/checkpoints/last.ckpt \
+        --n 300 --seed 1 --at-frames      # the positive control
+
+The agent's homing and arrival (navigate/map_home.py) drive to the goal's *place* on the metric
+map: today the median position of its goal nodes (those on the best node's part of the map).
+In 21 % of goals one of the five nodes lies outside the success region (round 8), and a median
+of five with two outliers moves. This probe draws random goal poses in free space (none within
+0.5 m of a start or goal of the ``--avoid`` files: no reported episode is read), attaches each
+as the agent does (navigate/goal.py), and scores each rule's place against the true goal: the
+map part is aligned rigidly to the recorded poses of its frames (Procrustes; diagnosis only,
+no agent reads a pose), and the place's distance to the goal position is the error.
+
+Rules (all read only the map and the nodes' order, best first):
+- ``median of all`` (today), ``best k`` (k = 1, 2, 3: round 12's ``arrive_goal_k``);
+- ``near the best, r``: the median of the nodes the map puts within r metres of the best one;
+- ``medoid``: the node with the least summed map distance to the others.
+
+Positive control (``--at-frames``): goals at recorded frames' poses, whose nodes are the frame
+itself and its twins, so every rule should be within the map's own error (median 0.06 m). The
+rigid alignment's own residual over the part's frames is printed too.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from vaimitate.config import NavConfig
+from vaimitate.data.frames import load_catalog
+from vaimitate.learn.fit import load_system
+from vaimitate.navigate.episodes import load_episodes
+from vaimitate.navigate.goal import attach_goal
+from vaimitate.navigate.nav_build import data_folder, make_nav_agent
+from vaimitate.sim.camera import to_model_view
+from vaimitate.sim.world import world_from_description
+
+sys.path.insert(0, str(Path(__file__).parent))
+from goal_nodes import goal_poses  # noqa: E402
+
+
+def align(est: np.ndarray, true: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """est, true: (N, 2) -> rotation (2, 2), est's mean, true's mean: true ≈ R (est - me) + mt."""
+    me, mt = est.mean(0), true.mean(0)
+    u, _, vt = np.linalg.svd((est - me).T @ (true - mt))
+    d = np.sign(np.linalg.det(u @ vt))  # a rotation, not a reflection
+    r = (u @ np.diag([1.0, d]) @ vt).T
+    return r, me, mt
+
+
+def rules(pose: np.ndarray, nodes: np.ndarray) -> dict[str, np.ndarray]:
+    """pose: (F, 3) map, nodes: (K,) the goal's nodes on one part, best first -> (2,) places."""
+    xy = pose[nodes, :2]
+    d = np.hypot(*(xy[:, None] - xy[None]).transpose(2, 0, 1))  # (K, K)
+    out = {"median of all (today)": np.median(xy, 0)}
+    for k in (1, 2, 3):
+        out[f"best {k}"] = np.median(xy[:k], 0)
+    for r in (0.2, 0.3, 0.5):
+        out[f"near the best, r={r}"] = np.median(xy[d[0] <= r], 0)
+    out["medoid"] = xy[int(np.argmin(d.sum(1)))]
+    return out
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("checkpoint", type=Path)
+    ap.add_argument("--n", type=int, default=500)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--avoid", nargs="*", default=["default", "extended"])
+    ap.add_argument("--at-frames", action="store_true", help="positive control")
+    ap.add_argument("--map-check", action="store_true", help="nav.map_check=true")
+    args = ap.parse_args()
+    system = load_system(args.checkpoint)
+    cfg = NavConfig(map_check=args.map_check)
+    agent = make_nav_agent(system, args.checkpoint, cfg)
+    sc, u, graph = agent.scorer, agent.u, agent.memory
+    pose, part = agent.map_pose, agent.map_part
+    truth = np.asarray(load_catalog(data_folder(args.checkpoint, cfg)).pose, np.float64)
+    fits = {}
+    for p in np.unique(part):
+        on = np.flatnonzero(part == p)
+        if len(on) >= 100:
+            r, me, mt = align(pose[on, :2], truth[on, :2])
+            fits[p] = (r, me, mt)
+            if len(on) > len(part) / 2:
+                res = np.hypot(*((pose[on, :2] - me) @ r.T + mt - truth[on, :2]).T)
+                print(f"map: largest part {len(on)} frames, alignment residual median "
+                      f"{np.median(res):.3f} m, p90 {np.quantile(res, 0.9):.3f} m")  # fmt: skip
+    rng = np.random.default_rng(args.seed)
+    avoid = [p for name in args.avoid for e in load_episodes(name)[1] for p in (e.start, e.goal)]
+    errors: dict[str, list[float]] = {}
+    skipped = 0
+    with world_from_description(system.env) as world:
+        if args.at_frames:
+            goals = [tuple(truth[i]) for i in rng.choice(len(truth), args.n, replace=False)]
+        else:
+            goals = goal_poses(world, rng, args.n, avoid, 0.5)
+        for goal in goals:
+            view = world.camera.render(*goal)
+            ug = agent._unit(view if agent.reads_rgb else to_model_view(view[None])[0])
+            nodes = np.asarray(attach_goal(sc, u, graph, ug, cfg))
+            nodes = nodes[part[nodes] == part[nodes[0]]]  # as goal_place: the best one's part
+            if part[nodes[0]] not in fits:
+                skipped += 1
+                continue
+            r, me, mt = fits[part[nodes[0]]]
+            for name, xy in rules(pose, nodes).items():
+                world_xy = r @ (xy - me) + mt
+                errors.setdefault(name, []).append(float(np.hypot(*(world_xy - goal[:2]))))
+    kind = "exploration frames' poses (positive control)" if args.at_frames else "random poses"
+    print(f"{args.checkpoint}: {len(goals)} goals at {kind}, seed {args.seed}, "
+          f"map_check={args.map_check}, {skipped} on a small part skipped")  # fmt: skip
+    print(f"{'rule':<26} {'median m':>9} {'<= 0.2 m':>9} {'<= 0.3 m':>9} {'> 0.5 m':>8}")
+    for name, e in errors.items():
+        e = np.asarray(e)
+        print(f"{name:<26} {np.median(e):9.3f} {np.mean(e <= 0.2):9.3f} {np.mean(e <= 0.3):9.3f} "
+              f"{np.mean(e > 0.5):8.3f}")  # fmt: skip
+
+
+if __name__ == "__main__":
+    main()
