@@ -47,11 +47,13 @@ class NavConfig:
     The best-scored closures crowd into distinctive places; spread, the same 50,000 join
     more of the room. On dev (pixel encoder, 50 trials a seed) 3 got 43, 34, 34 successes
     for seeds 0, 1, 2 against 37, 36, 29 with no limit (seed 0: 2 got 38, 5 got 37)"""
-    map_check: bool = False
+    map_check: bool = True
     """drop from the planner's graph the loop closures the metric map rejects (posegraph.py:
     left more than 0.5 m or 45° apart by its robust solution; closures within one segment,
-    which the map cannot test, stay). On seed 0's 50,000 closures it drops 404, 82 % of them
-    wrong: precision 0.9885 -> 0.9950 (scripts/probes/map_closures.py)"""
+    which the map cannot test, stay; false: plan on all of them, as before round 15). Of the
+    50,000 closures it drops 404-654 a seed, 82-83 % of them wrong: precision 0.982-0.989 ->
+    0.992-0.995 (scripts/probes/map_closures.py). Round 15's registered test: dev + dev2,
+    seeds 0-2, 268 -> 280 of 345 (19 saved, 7 spoiled; docs/nav-study.md)"""
     closure_cost: float = 20.0
     """path cost of a loop closure (an action costs 1): at 2, 9 of 10 dev trials followed a
     wrong closure (about 7 % of them are wrong)"""

@@ -1,0 +1,68 @@
+"""Two evaluation runs of the same episodes and trials, compared trial by trial.
+
+    .venv/bin/python scripts/paired.py results/nav/px-ours-s0-dev-r15-base \
+        results/nav/px-ours-s0-dev-r15-mc [more A B pairs ...]
+
+Trials are matched by (episode, trial); the runs share each trial's seed, so a trial that
+differs differs because of the setting. Per pair of runs and pooled: successes of each, the
+trials the second saved (failed in A, succeeded in B) and spoiled (the reverse), how many
+trajectories are identical, and the exact two-sided sign test (McNemar's) on saved against
+spoiled: what a paired count says that two intervals side by side cannot.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from math import comb
+from pathlib import Path
+
+
+def trials(run: Path) -> dict[tuple[str, int], dict]:
+    return {(t["episode"], t["trial"]): t for t in json.loads((run / "trials.json").read_text())}
+
+
+def sign_test(saved: int, spoiled: int) -> float:
+    """Exact two-sided p of ``saved`` against ``spoiled`` under no effect (each 1/2)."""
+    n = saved + spoiled
+    if n == 0:
+        return 1.0
+    tail = sum(comb(n, k) for k in range(min(saved, spoiled) + 1)) / 2**n
+    return min(1.0, 2 * tail)
+
+
+def compare(a: Path, b: Path) -> tuple[int, int, int, int, int, int]:
+    """(successes in a, in b, saved, spoiled, identical trajectories, trials)."""
+    ta, tb = trials(a), trials(b)
+    if ta.keys() != tb.keys():
+        raise SystemExit(f"error: {a} and {b} do not hold the same (episode, trial) pairs")
+    ka = sum(t["success"] for t in ta.values())
+    kb = sum(t["success"] for t in tb.values())
+    saved = sum(not ta[k]["success"] and tb[k]["success"] for k in ta)
+    spoiled = sum(ta[k]["success"] and not tb[k]["success"] for k in ta)
+    same = sum(ta[k]["trajectory"] == tb[k]["trajectory"] for k in ta)
+    return ka, kb, saved, spoiled, same, len(ta)
+
+
+def main(argv: list[str]) -> None:
+    if len(argv) < 2 or len(argv) % 2:
+        raise SystemExit("usage: paired.py RUN_A RUN_B [RUN_A RUN_B ...]")
+    total = [0] * 6
+    for a, b in zip(argv[::2], argv[1::2], strict=True):
+        row = compare(Path(a), Path(b))
+        total = [x + y for x, y in zip(total, row, strict=True)]
+        print(line(f"{Path(a).name} -> {Path(b).name}", row))
+    if len(argv) > 2:
+        print(line("pooled", tuple(total)))
+
+
+def line(name: str, row: tuple) -> str:
+    ka, kb, saved, spoiled, same, n = row
+    return (
+        f"{name}: {ka}/{n} -> {kb}/{n} ({kb - ka:+d}), saved {saved}, spoiled {spoiled}, "
+        f"sign test p = {sign_test(saved, spoiled):.3f}, {same} of {n} trajectories identical"
+    )
+
+
+if __name__ == "__main__":
+    main(sys.argv[1:])
