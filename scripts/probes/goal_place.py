@@ -1,9 +1,11 @@
 """Goal-place probe: where does the metric map put the goal, for each way of reading its nodes?
 
     .venv/bin/python scripts/probes/goal_place.py runs/px-ours-s0/checkpoints/last.ckpt \
-        --n 500 --seed 0 > results/probes/goal-place-s0.txt
+        --n 500 --seed 0 --map-check false --max-closures 50000 > results/probes/goal-place-s0.txt
     .venv/bin/python scripts/probes/goal_place.py runs/px-ours-s0/checkpoints/last.ckpt \
-        --n 300 --seed 1 --at-frames      # the positive control
+        --n 300 --seed 1 --at-frames --map-check false --max-closures 50000  # positive control
+
+(round 15 ran it on round 14's graph, as above: 50,000 closures, no map check).
 
 The agent's homing and arrival (navigate/map_home.py) drive to the goal's *place* on the metric
 map: today the median position of its goal nodes (those on the best node's part of the map).
@@ -74,10 +76,12 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--avoid", nargs="*", default=["default", "extended"])
     ap.add_argument("--at-frames", action="store_true", help="positive control")
-    ap.add_argument("--map-check", action="store_true", help="nav.map_check=true")
+    ap.add_argument("--map-check", choices=("true", "false"), default="true")
+    ap.add_argument("--max-closures", type=int, default=NavConfig.max_closures)
     args = ap.parse_args()
     system = load_system(args.checkpoint)
-    cfg = NavConfig(map_check=args.map_check)
+    check = args.map_check == "true"
+    cfg = NavConfig(map_check=check, max_closures=args.max_closures)
     agent = make_nav_agent(system, args.checkpoint, cfg)
     sc, u, graph = agent.scorer, agent.u, agent.memory
     pose, part = agent.map_pose, agent.map_part
@@ -115,7 +119,8 @@ def main() -> None:
                 errors.setdefault(name, []).append(float(np.hypot(*(world_xy - goal[:2]))))
     kind = "exploration frames' poses (positive control)" if args.at_frames else "random poses"
     print(f"{args.checkpoint}: {len(goals)} goals at {kind}, seed {args.seed}, "
-          f"map_check={args.map_check}, {skipped} on a small part skipped")  # fmt: skip
+          f"map_check={check}, max_closures={args.max_closures}, "
+          f"{skipped} on a small part skipped")  # fmt: skip
     print(f"{'rule':<26} {'median m':>9} {'<= 0.2 m':>9} {'<= 0.3 m':>9} {'> 0.5 m':>8}")
     for name, e in errors.items():
         e = np.asarray(e)
