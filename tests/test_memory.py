@@ -168,10 +168,11 @@ def test_a_damaged_closures_cache_is_rebuilt(
         old.unlink()
     first = make_nav_agent(system, ckpt, cfg).memory
     (cache,) = (dataset_copy / ".cache").glob("nav-closures-*.npy")
+    whole = np.load(cache)  # the closures before the map's check (nav.map_check)
     cache.write_bytes(cache.read_bytes()[:20])  # truncated mid-header
     again = make_nav_agent(system, ckpt, cfg).memory
     assert np.array_equal(again.pairs, first.pairs) and len(first.pairs) > 0
-    assert np.array_equal(np.load(cache), first.pairs)  # and written back whole
+    assert np.array_equal(np.load(cache), whole) and len(whole) >= len(first.pairs)
 
 
 def test_the_closures_cache_is_keyed_by_the_code_that_builds_it(

@@ -208,9 +208,9 @@ def test_map_check_plans_without_the_closures_the_map_rejects(
 ) -> None:
     system = load_system(tiny_checkpoints["ours"])
     # the tiny fit's head verifies no closure: mutual neighbours give the map some to test
-    every = make_nav_agent(system, tiny_checkpoints["ours"], NavConfig(closures="mutual"))
-    nav = NavConfig(closures="mutual", map_check=True)
-    checked = make_nav_agent(system, tiny_checkpoints["ours"], nav)
+    off = NavConfig(closures="mutual", map_check=False)
+    every = make_nav_agent(system, tiny_checkpoints["ours"], off)
+    checked = make_nav_agent(system, tiny_checkpoints["ours"], replace(off, map_check=True))
     cat = load_catalog(tiny_dataset)
     pairs = every.memory.pairs
     _, _, kept = posegraph.solve(catalog_odometry(cat), cat.segment, pairs)
