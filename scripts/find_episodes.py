@@ -7,6 +7,10 @@ away whose view shares no landmark with the goal's. Prints YAML for configs/eval
     # dev2.yaml: 13 more, none within 0.5 m of a canonical or extended start or goal
     .venv/bin/python scripts/find_episodes.py --n 20 --seed 23 --avoid default --avoid extended \
         --min-separation 1.0
+    # dev3.yaml (round 15): 12 more, 0.5 m from every reported start or goal, 0.3 m from the
+    # tuning files' (the room has no room left for 0.5 m from all four files)
+    .venv/bin/python scripts/find_episodes.py --n 12 --seed 41 --avoid default --avoid extended \
+        --avoid-loose dev --avoid-loose dev2 --min-separation 1.0
     # near.yaml: 5-15 actions, the goal may be in view
     .venv/bin/python scripts/find_episodes.py --n 10 --seed 5 --min-path 5 --max-path 15 \
         --overlap allow --distance 0.3 1.2 --facing any
@@ -51,11 +55,29 @@ def main() -> None:
         "--avoid-m of (repeatable)",
     )
     ap.add_argument("--avoid-m", type=float, default=0.5)
+    ap.add_argument(
+        "--avoid-loose",
+        action="append",
+        default=[],
+        help="episodes file to keep only --avoid-loose-m away from (repeatable): the tuning "
+        "files, once the room is too full to keep every file 0.5 m away",
+    )
+    ap.add_argument("--avoid-loose-m", type=float, default=0.3)
     args = ap.parse_args()
     cfg = dataclasses.replace(
         EvalConfig(), min_path=args.min_path, max_path=args.max_path, overlap=args.overlap
     )
-    taken = [p for name in args.avoid for e in load_episodes(name)[1] for p in (e.start, e.goal)]
+    taken = [
+        (*p[:2], args.avoid_m)
+        for name in args.avoid
+        for e in load_episodes(name)[1]
+        for p in (e.start, e.goal)
+    ] + [
+        (*p[:2], args.avoid_loose_m)
+        for name in args.avoid_loose
+        for e in load_episodes(name)[1]
+        for p in (e.start, e.goal)
+    ]
     rng = np.random.default_rng(args.seed)
     found: list[Episode] = []
     with World(EnvConfig(room=args.room)) as world:
@@ -73,9 +95,9 @@ def main() -> None:
             if not world.is_free(sx, sy, syaw):
                 continue
             if any(
-                math.hypot(px - qx, py - qy) < args.avoid_m
+                math.hypot(px - qx, py - qy) < m
                 for px, py in ((sx, sy), goal[:2])
-                for qx, qy, _ in taken
+                for qx, qy, m in taken
             ):
                 continue
             if any(

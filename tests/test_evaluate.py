@@ -43,7 +43,7 @@ def test_default_episodes_are_valid(episodes: list[Episode]) -> None:
 
 @pytest.mark.slow
 @pytest.mark.parametrize(
-    ("name", "least"), [("dev", 8), ("dev2", 12), ("near", 8), ("extended", 16)]
+    ("name", "least"), [("dev", 8), ("dev2", 12), ("dev3", 11), ("near", 8), ("extended", 16)]
 )
 def test_every_episodes_file_passes_its_checks(world: World, name: str, least: int) -> None:
     cfg = file_checks(dataclasses.replace(CFG, episodes=name))
@@ -55,13 +55,18 @@ def test_every_episodes_file_passes_its_checks(world: World, name: str, least: i
         assert (cfg.min_path, cfg.max_path, cfg.overlap) == (5, 15, "allow")
         return
     assert cfg.overlap == "forbid" and (cfg.min_path, cfg.max_path) == (20, 40)
-    # tuning and reported episodes share no place: no start or goal within 0.5 m of another file's
-    others = {"dev": ["default"], "dev2": ["default", "extended"], "extended": ["default", "dev"]}
-    others = others[name]
-    taken = [p for o in others for e in load_episodes(o)[1] for p in (e.start, e.goal)]
+    # tuning and reported episodes share no place: no start or goal within 0.5 m of another
+    # file's (dev3 keeps only 0.3 m from the other tuning files: the room is full)
+    others = {
+        "dev": [("default", 0.5)],
+        "dev2": [("default", 0.5), ("extended", 0.5)],
+        "dev3": [("default", 0.5), ("extended", 0.5), ("dev", 0.3), ("dev2", 0.3)],
+        "extended": [("default", 0.5), ("dev", 0.5)],
+    }[name]
+    taken = [(*p[:2], m) for o, m in others for e in load_episodes(o)[1] for p in (e.start, e.goal)]
     for ep in eps:
         for x, y, _ in (ep.start, ep.goal):
-            assert all(math.hypot(x - u, y - v) >= 0.5 for u, v, _ in taken), (name, ep.name)
+            assert all(math.hypot(x - u, y - v) >= m for u, v, m in taken), (name, ep.name)
 
 
 def test_a_files_check_block_is_validated(tmp_path: Path) -> None:
