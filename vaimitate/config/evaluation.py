@@ -38,13 +38,13 @@ class NavConfig:
     closure_p: float = 0.5
     """a closure needs P(reachable) of its aligned pairs (median) and P(same place) of the
     pair itself at least this"""
-    max_closures: int = 75000
+    max_closures: int = 50000
     """keep at most the best this many closures. On dev (pixel encoder, seed 0, 50 trials)
     25,000, 50,000, 75,000 and 100,000 got 25, 37, 33 and 31 successes at precision 0.995,
     0.990, 0.984 and 0.978: fewer closures cut the room apart, more join look-alikes. Round
-    15: with ``map_check`` dropping the look-alikes the map rejects, 75,000 keep precision
-    0.9926-0.9935 (50,000: 0.9916-0.9950) and went 280 -> 285 of 345 on dev + dev2 (seeds 0-2;
-    24 saved, 19 spoiled: the registered bar of +5, met exactly, within noise)"""
+    15, with ``map_check``: 75,000 keep precision 0.9926-0.9935, and went 280 -> 285 of 345 on
+    dev + dev2 (seeds 0-2; its registered bar, met exactly) but 129 -> 126 of 165 on dev3, the
+    re-test registered after it; so 50,000 stays (docs/nav-study.md)"""
     closures_per_frame: int = 3
     """at most this many closures at one frame, best first, before the cap (0: no limit).
     The best-scored closures crowd into distinctive places; spread, the same 50,000 join
@@ -56,7 +56,8 @@ class NavConfig:
     which the map cannot test, stay; false: plan on all of them, as before round 15). Of the
     50,000 closures it drops 404-654 a seed, 82-83 % of them wrong: precision 0.982-0.989 ->
     0.992-0.995 (scripts/probes/map_closures.py). Round 15's registered test: dev + dev2,
-    seeds 0-2, 268 -> 280 of 345 (19 saved, 7 spoiled; docs/nav-study.md)"""
+    seeds 0-2, 268 -> 280 of 345 (19 saved, 7 spoiled); on the reported files afterwards
+    206 -> 216 of 300 (docs/nav-study.md)"""
     closure_cost: float = 20.0
     """path cost of a loop closure (an action costs 1): at 2, 9 of 10 dev trials followed a
     wrong closure (about 7 % of them are wrong)"""
