@@ -67,14 +67,10 @@ def main() -> None:
     cfg = dataclasses.replace(
         EvalConfig(), min_path=args.min_path, max_path=args.max_path, overlap=args.overlap
     )
-    taken = [
-        (*p[:2], args.avoid_m)
-        for name in args.avoid
-        for e in load_episodes(name)[1]
-        for p in (e.start, e.goal)
-    ] + [
-        (*p[:2], args.avoid_loose_m)
-        for name in args.avoid_loose
+    taken = [  # (x, y, how near a new start or goal may come)
+        (*p[:2], m)
+        for names, m in ((args.avoid, args.avoid_m), (args.avoid_loose, args.avoid_loose_m))
+        for name in names
         for e in load_episodes(name)[1]
         for p in (e.start, e.goal)
     ]

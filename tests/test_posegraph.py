@@ -31,15 +31,20 @@ def _align(est: np.ndarray, true: np.ndarray) -> np.ndarray:
     return np.hypot(*((e @ r.T) - t).T)
 
 
-def test_the_map_recovers_the_walk_and_drops_a_wrong_closure() -> None:
-    rng = np.random.default_rng(0)
-    action, segment = _walk(rng, 300)
+def _closed_walk() -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The walk of ``_walk(0, 300)``: (n,) segment ids, (n, 3) true and (n, 3) segment-local
+    poses, and (7, 2) closures: six right ones across the two cuts, then a wrong one."""
+    action, segment = _walk(np.random.default_rng(0), 300)
     one = np.zeros_like(segment)
     truth = segment_odometry(np.where(action == -1, 3, action), one, STEP, TURN)
     local = segment_odometry(action, segment, STEP, TURN)
     right = [(99, 100), (98, 100), (97, 100), (199, 200), (198, 200), (197, 200)]
     far = int(np.argmax(np.hypot(*(truth[200:, :2] - truth[10, :2]).T))) + 200
-    pairs = np.array(right + [(10, far)])
+    return segment, truth, local, np.array(right + [(10, far)])
+
+
+def test_the_map_recovers_the_walk_and_drops_a_wrong_closure() -> None:
+    segment, truth, local, pairs = _closed_walk()
     pose, part, kept = solve(local, segment, pairs)
     assert kept.tolist() == [True] * 6 + [False]  # the wrong closure is dropped
     assert len(set(part.tolist())) == 1  # one connected map
@@ -61,15 +66,9 @@ def test_segments_no_closure_joins_are_separate_maps() -> None:
 
 
 def test_the_planner_keeps_what_the_map_kept_and_every_closure_within_a_segment() -> None:
-    rng = np.random.default_rng(0)
-    action, segment = _walk(rng, 300)
-    one = np.zeros_like(segment)
-    truth = segment_odometry(np.where(action == -1, 3, action), one, STEP, TURN)
-    local = segment_odometry(action, segment, STEP, TURN)
-    right = [(99, 100), (98, 100), (97, 100), (199, 200), (198, 200), (197, 200)]
-    far = int(np.argmax(np.hypot(*(truth[200:, :2] - truth[10, :2]).T))) + 200
+    segment, _, local, pairs = _closed_walk()
     inside = (20, 60)  # one segment: the map cannot test it, so it is not its to drop
-    pairs = np.array(right + [(10, far), inside])
+    pairs = np.concatenate([pairs, [inside]])
     _, _, kept = solve(local, segment, pairs)
     assert not kept[-1]  # solve keeps only closures across segments ...
     ok = checked(segment, pairs, kept)

@@ -58,6 +58,33 @@ def goal_poses(world, rng, n: int, avoid: list, avoid_m: float) -> list[tuple]:
     return out
 
 
+def goal_parser(doc: str) -> argparse.ArgumentParser:
+    """``CHECKPOINT --n --seed --avoid --at-frames``: the random-goal probes' options."""
+    ap = argparse.ArgumentParser(description=doc.splitlines()[0])
+    ap.add_argument("checkpoint", type=Path)
+    ap.add_argument("--n", type=int, default=500)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--avoid", nargs="*", default=["default", "extended"])
+    ap.add_argument("--at-frames", action="store_true", help="positive control")
+    return ap
+
+
+def draw_goals(world, args: argparse.Namespace, poses: np.ndarray) -> list[tuple]:
+    """``args.n`` goal poses: random free ones away from the ``--avoid`` files' starts and
+    goals, or (``--at-frames``, the positive control) recorded frames' poses."""
+    rng = np.random.default_rng(args.seed)
+    if args.at_frames:
+        return [tuple(poses[i]) for i in rng.choice(len(poses), args.n, replace=False)]
+    avoid = [p for name in args.avoid for e in load_episodes(name)[1] for p in (e.start, e.goal)]
+    return goal_poses(world, rng, args.n, avoid, 0.5)
+
+
+def goal_view(agent, world, goal: tuple) -> np.ndarray:
+    """(D,) the agent's unit features of the view rendered at ``goal``."""
+    view = world.camera.render(*goal)
+    return agent._unit(view if agent.reads_rgb else to_model_view(view[None])[0])
+
+
 def neighbours(
     fn: Callable, u: np.ndarray, seg: np.ndarray, nodes: np.ndarray, ug: np.ndarray, w: int
 ) -> np.ndarray:
@@ -82,30 +109,18 @@ def partners(fn: Callable, u: np.ndarray, pairs: np.ndarray, nodes: np.ndarray, 
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("checkpoint", type=Path)
-    ap.add_argument("--n", type=int, default=500)
-    ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--avoid", nargs="*", default=["default", "extended"])
-    ap.add_argument("--at-frames", action="store_true", help="positive control")
-    args = ap.parse_args()
+    args = goal_parser(__doc__).parse_args()
     system = load_system(args.checkpoint)
     cfg, ecfg = NavConfig(), EvalConfig()
     agent = make_nav_agent(system, args.checkpoint, cfg)
     sc, u, graph = agent.scorer, agent.u, agent.memory
     seg, pairs = graph.segment, np.asarray(graph.pairs)
     poses = np.asarray(load_catalog(data_folder(args.checkpoint, cfg)).pose, np.float64)
-    rng = np.random.default_rng(args.seed)
-    avoid = [p for name in args.avoid for e in load_episodes(name)[1] for p in (e.start, e.goal)]
     counts: dict[str, np.ndarray] = {}
     with world_from_description(system.env) as world:
-        if args.at_frames:
-            goals = [tuple(poses[i]) for i in rng.choice(len(poses), args.n, replace=False)]
-        else:
-            goals = goal_poses(world, rng, args.n, avoid, 0.5)
+        goals = draw_goals(world, args, poses)
         for goal in goals:
-            view = world.camera.render(*goal)
-            ug = agent._unit(view if agent.reads_rgb else to_model_view(view[None])[0])
+            ug = goal_view(agent, world, goal)
             g = np.asarray(goal, np.float64)
 
             def add(name: str, nodes, g: np.ndarray = g) -> None:

@@ -28,7 +28,6 @@ rigid alignment's own residual over the part's frames is printed too.
 
 from __future__ import annotations
 
-import argparse
 import sys
 from pathlib import Path
 
@@ -37,14 +36,12 @@ import numpy as np
 from vaimitate.config import NavConfig
 from vaimitate.data.frames import load_catalog
 from vaimitate.learn.fit import load_system
-from vaimitate.navigate.episodes import load_episodes
 from vaimitate.navigate.goal import attach_goal
 from vaimitate.navigate.nav_build import data_folder, make_nav_agent
-from vaimitate.sim.camera import to_model_view
 from vaimitate.sim.world import world_from_description
 
 sys.path.insert(0, str(Path(__file__).parent))
-from goal_nodes import goal_poses  # noqa: E402
+from goal_nodes import draw_goals, goal_parser, goal_view  # noqa: E402
 
 
 def align(est: np.ndarray, true: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -70,12 +67,7 @@ def rules(pose: np.ndarray, nodes: np.ndarray) -> dict[str, np.ndarray]:
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("checkpoint", type=Path)
-    ap.add_argument("--n", type=int, default=500)
-    ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--avoid", nargs="*", default=["default", "extended"])
-    ap.add_argument("--at-frames", action="store_true", help="positive control")
+    ap = goal_parser(__doc__)
     ap.add_argument("--map-check", choices=("true", "false"), default="true")
     ap.add_argument("--max-closures", type=int, default=NavConfig.max_closures)
     args = ap.parse_args()
@@ -96,18 +88,12 @@ def main() -> None:
                 res = np.hypot(*((pose[on, :2] - me) @ r.T + mt - truth[on, :2]).T)
                 print(f"map: largest part {len(on)} frames, alignment residual median "
                       f"{np.median(res):.3f} m, p90 {np.quantile(res, 0.9):.3f} m")  # fmt: skip
-    rng = np.random.default_rng(args.seed)
-    avoid = [p for name in args.avoid for e in load_episodes(name)[1] for p in (e.start, e.goal)]
     errors: dict[str, list[float]] = {}
     skipped = 0
     with world_from_description(system.env) as world:
-        if args.at_frames:
-            goals = [tuple(truth[i]) for i in rng.choice(len(truth), args.n, replace=False)]
-        else:
-            goals = goal_poses(world, rng, args.n, avoid, 0.5)
+        goals = draw_goals(world, args, truth)
         for goal in goals:
-            view = world.camera.render(*goal)
-            ug = agent._unit(view if agent.reads_rgb else to_model_view(view[None])[0])
+            ug = goal_view(agent, world, goal)
             nodes = np.asarray(attach_goal(sc, u, graph, ug, cfg))
             nodes = nodes[part[nodes] == part[nodes[0]]]  # as goal_place: the best one's part
             if part[nodes[0]] not in fits:
