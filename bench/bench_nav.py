@@ -29,8 +29,8 @@ from vaimitate.learn.fit import load_system
 from vaimitate.learn.odometry import catalog_odometry
 from vaimitate.learn.reach_stage import reads_rgb, stage_frames, view_features
 from vaimitate.navigate import posegraph
-from vaimitate.navigate.graph import per_frame, verified_closures
-from vaimitate.navigate.memory import TopoMemory, top_k
+from vaimitate.navigate.graph import graph_on, per_frame, verified_closures
+from vaimitate.navigate.memory import top_k
 from vaimitate.navigate.nav_build import make_nav_agent, node_features
 from vaimitate.navigate.neighbours import mutual_neighbours
 from vaimitate.navigate.scores import HeadScore
@@ -68,7 +68,7 @@ def main(argv: list[str] | None = None) -> dict:
     map_s = time.perf_counter() - start
     start = time.perf_counter()  # nav.map_check: the planner's graph without what it drops
     checked = pairs[posegraph.checked(cat.segment, pairs, kept)]
-    TopoMemory.build(u, cat.action, checked, cfg.closure_cost)
+    graph_on(u, cat, checked, args.data, cfg)
     check_s = time.perf_counter() - start
 
     agent = make_nav_agent(system, args.checkpoint, cfg)

@@ -33,7 +33,7 @@ from vaimitate.learn.fit import load_system
 from vaimitate.learn.odometry import catalog_odometry
 from vaimitate.navigate import posegraph
 from vaimitate.navigate.diagnosis import CLOSURE_DEG, CLOSURE_M, pose_error
-from vaimitate.navigate.graph import build_graph
+from vaimitate.navigate.graph import graph_closures
 from vaimitate.navigate.nav_build import node_features
 from vaimitate.navigate.scores import SCORES
 
@@ -50,13 +50,13 @@ def report(name: str, bad: np.ndarray) -> str:
 
 
 def split(
-    poses: np.ndarray, local: np.ndarray, segment: np.ndarray, pairs: np.ndarray, cut: tuple
+    local: np.ndarray, segment: np.ndarray, pairs: np.ndarray, cut: tuple[float, float]
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(E,) bool masks: across and kept by the map, across and dropped, within one segment;
-    and the map's largest connected set's share of frames with the dropped ones removed."""
-    _, part, keep = posegraph.solve(local, segment, pairs, cut_m=cut[0], cut_deg=cut[1])
+    """(E,) bool masks: across segments and kept by the map, dropped by it (what
+    ``nav.map_check`` leaves out: ``posegraph.checked``'s complement), within one segment."""
+    _, _, keep = posegraph.solve(local, segment, pairs, cut_m=cut[0], cut_deg=cut[1])
     within = segment[pairs[:, 0]] == segment[pairs[:, 1]]
-    return keep, ~keep & ~within, within, part
+    return keep, ~posegraph.checked(segment, pairs, keep), within
 
 
 def connected(n: int, pairs: np.ndarray, action_edges: np.ndarray) -> float:
@@ -80,8 +80,7 @@ def main() -> None:
     cat = load_catalog(args.data)
     _, u = node_features(system, args.checkpoint, args.data, cat)
     scorer = SCORES[cfg.score](system, system.reach_heads)
-    graph = build_graph(scorer, u, cat, args.data, cfg)
-    pairs = np.asarray(graph.pairs, np.int64)
+    pairs = np.asarray(graph_closures(scorer, u, cat, args.data, cfg), np.int64)
     poses = np.asarray(cat.pose, np.float64)
     segment = np.asarray(cat.segment)
     local = catalog_odometry(cat)
@@ -91,8 +90,9 @@ def main() -> None:
     bad = wrong(poses, pairs)
     print(f"{args.checkpoint}: {n} frames, {len(pairs)} closures")
     print(report("all closures (evaluate's figure)", bad))
+    every = connected(n, pairs, moves)
     for cut in ((0.5, 45.0), (0.3, 30.0), (0.2, 20.0)):
-        keep, drop, within, _ = split(poses, local, segment, pairs, cut)
+        keep, drop, within = split(local, segment, pairs, cut)
         print(f"-- the map's cut {cut[0]} m, {cut[1]}°")
         print(report("  across, kept by the map", bad[keep]))
         print(report("  across, dropped by the map", bad[drop]))
@@ -101,7 +101,7 @@ def main() -> None:
         print(
             report("  graph without the dropped", bad[rest])
             + f"  connected {connected(n, pairs[rest], moves):.4f}"
-            + f" (all: {connected(n, pairs, moves):.4f})"
+            + f" (all: {every:.4f})"
         )
     # positive control: far-apart random pairs from different segments, added as closures
     rng = np.random.default_rng(args.seed)
@@ -114,7 +114,7 @@ def main() -> None:
     fake = np.asarray(fake, np.int64)
     both = np.concatenate([pairs, fake])
     injected = np.r_[np.zeros(len(pairs), bool), np.ones(len(fake), bool)]
-    keep, drop, within, _ = split(poses, local, segment, both, (0.5, 45.0))
+    keep, drop, _ = split(local, segment, both, (0.5, 45.0))
     print(f"-- positive control: {len(fake)} wrong closures (> 1 m apart) injected, cut 0.5 m 45°")
     print(f"  injected dropped by the map: {drop[injected].mean():.4f}")
     print(report("  real closures kept by the map", wrong(poses, both)[keep & ~injected]))

@@ -162,11 +162,11 @@ def cache_key(u: np.ndarray, scorer: HeadScore, cfg: NavConfig) -> str:
     return key.hexdigest()[:16]
 
 
-def build_graph(
+def graph_closures(
     scorer: HeadScore, u: np.ndarray, cat: Catalog, folder: Path, cfg: NavConfig
-) -> TopoMemory:
-    """The graph over ``folder``'s frames (u: their (F, D) unit features), closures cached in
-    ``folder/.cache``."""
+) -> np.ndarray:
+    """(E, 2) the loop closures over ``folder``'s frames (u: their (F, D) unit features),
+    cached in ``folder/.cache``."""
     cache = folder / ".cache" / f"nav-closures-{cache_key(u, scorer, cfg)}.npy"
     pairs = load_pairs(cache)
     if pairs is None:
@@ -175,6 +175,20 @@ def build_graph(
         else:
             pairs, _ = verified_closures(scorer, u, cat.segment, cfg)
         save_atomic(cache, pairs)
+    return pairs
+
+
+def graph_on(
+    u: np.ndarray, cat: Catalog, pairs: np.ndarray, folder: Path, cfg: NavConfig
+) -> TopoMemory:
+    """The graph of ``cat``'s recorded actions and these (E, 2) closures."""
     graph = TopoMemory.build(u, cat.action, pairs, cfg.closure_cost, source=folder)
     graph.segment = cat.segment
     return graph
+
+
+def build_graph(
+    scorer: HeadScore, u: np.ndarray, cat: Catalog, folder: Path, cfg: NavConfig
+) -> TopoMemory:
+    """The graph over ``folder``'s frames with all their closures (``graph_closures``)."""
+    return graph_on(u, cat, graph_closures(scorer, u, cat, folder, cfg), folder, cfg)

@@ -26,9 +26,9 @@ from vaimitate.learn.reach_stage import embed, reads_rgb, stage_frames
 from vaimitate.learn.system import VARSystem
 from vaimitate.navigate import posegraph
 from vaimitate.navigate.filter_agent import FilterNavAgent
-from vaimitate.navigate.graph import build_graph
+from vaimitate.navigate.graph import graph_closures, graph_on
 from vaimitate.navigate.macro_agent import MacroNavAgent
-from vaimitate.navigate.memory import TopoMemory, save_atomic
+from vaimitate.navigate.memory import save_atomic
 from vaimitate.navigate.nav_agent import NavAgent
 from vaimitate.navigate.scores import SCORES
 from vaimitate.navigate.stopping import STOP_SCORES
@@ -166,13 +166,6 @@ def node_features(
     return phi, unit.astype(np.float32)
 
 
-def rebuild(graph: TopoMemory, pairs: np.ndarray, cat: Catalog, cfg: NavConfig) -> TopoMemory:
-    """``graph`` with only these (E', 2) closures (``nav.map_check``)."""
-    out = TopoMemory.build(graph.feats, cat.action, pairs, cfg.closure_cost, source=graph.source)
-    out.segment = cat.segment
-    return out
-
-
 def make_nav_agent(system: VARSystem, checkpoint: Path, cfg: NavConfig) -> NavAgent:
     """The agent for one checkpoint: its heads, its dataset's graph (built or cached)."""
     check_nav_config(cfg)
@@ -188,21 +181,20 @@ def make_nav_agent(system: VARSystem, checkpoint: Path, cfg: NavConfig) -> NavAg
         raise DatasetError(f"{folder} is not the dataset checkpoint {checkpoint} was fit on")
     phi, u = node_features(system, checkpoint, folder, cat, cfg.controller == "inverse")
     scorer = SCORES[cfg.score](system, heads)
-    graph = build_graph(scorer, u, cat, folder, cfg)
-    mapped = None
-    if cfg.map_home_max > 0 or cfg.arrive_m > 0 or cfg.map_check:
-        # the metric map, from the recorded actions and the closures
-        pose, part, keep = posegraph.solve(catalog_odometry(cat), cat.segment, graph.pairs)
-        mapped = pose, part
-        if cfg.map_check:  # the closures the map rejects are mostly wrong: plan without them
-            # the map's last solve used the kept closures alone: the same map either way
-            ok = posegraph.checked(cat.segment, graph.pairs, keep)
-            graph = rebuild(graph, graph.pairs[ok], cat, cfg)
+    pairs = graph_closures(scorer, u, cat, folder, cfg)
+    homes = cfg.map_home_max > 0 or cfg.arrive_m > 0
+    if homes or cfg.map_check:  # the metric map, from the recorded actions and the closures
+        pose, part, keep = posegraph.solve(catalog_odometry(cat), cat.segment, pairs)
+        if cfg.map_check:
+            # the closures the map rejects are mostly wrong: plan without them (the map's
+            # last solve used the kept closures alone, so it is the same map either way)
+            pairs = pairs[posegraph.checked(cat.segment, pairs, keep)]
+    graph = graph_on(u, cat, pairs, folder, cfg)
     if cfg.localiser == "filter":
         agent = FilterNavAgent(system, scorer, graph, cfg, phi)
     else:
         kind = MacroNavAgent if cfg.execute == "macro" else NavAgent
         agent = kind(system, scorer, graph, cfg, phi)
-    if mapped is not None and (cfg.map_home_max > 0 or cfg.arrive_m > 0):
-        agent.map_pose, agent.map_part = mapped
+    if homes:
+        agent.map_pose, agent.map_part = pose, part
     return agent
