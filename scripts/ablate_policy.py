@@ -58,6 +58,10 @@ ROWS: dict[str, list[str]] = {
     # would pull the policy back to the recorded action) and no previous-action input (the
     # recorded a_{t-1} is not the move the agent made)
     "next-goal": ["--set", "next_goal_weight=1"],
+    # the action term weighted by h^-p, h the steps to the goal: the last steps, where the
+    # goal carries the action, count more (a softer `--last-only` of scripts/probes/policy.py)
+    "horizon-w1": ["--set", "horizon_power=1"],
+    "horizon-w2": ["--set", "horizon_power=2"],
     "homing": [*("--set", "policy_target=odometry", "--set", "eta=0", "--set", "prev_action=none")],
     "mlp-homing": [
         *("--set", "policy_target=odometry", "--set", "eta=0", "--set", "prev_action=none"),

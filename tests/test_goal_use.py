@@ -1,5 +1,5 @@
 """Goal-use metrics on hand-made batches, and the named training choices of the policy
-(prev_action, consistency_units, goal_horizon) doing what they claim."""
+(prev_action, consistency_units, goal_horizon, horizon_power) doing what they claim."""
 
 from __future__ import annotations
 
@@ -14,7 +14,7 @@ from vaimitate.cli import app
 from vaimitate.config import FitConfig
 from vaimitate.data.datamodule import WindowDataModule, goal_frames, segment_spans
 from vaimitate.learn import losses
-from vaimitate.learn.goal_use import GoalUse, switch_mask, window_horizons
+from vaimitate.learn.goal_use import GoalUse, horizon_weights, switch_mask, window_horizons
 from vaimitate.learn.system import VARSystem
 
 from .test_system import random_window
@@ -118,6 +118,38 @@ def test_next_goal_weight_adds_the_policy_on_next_frame_goals() -> None:
     assert not torch.allclose(other, want)
 
 
+def test_horizon_weights_favour_the_last_steps_and_keep_mean_one() -> None:
+    w = horizon_weights(2, 4, 1.0, torch.device("cpu"))  # h = 4, 3, 2, 1
+    want = torch.tensor([1 / 4, 1 / 3, 1 / 2, 1.0])
+    assert torch.allclose(w, (want / want.mean()).expand(2, -1))
+    assert torch.allclose(w.mean(), torch.tensor(1.0))
+    assert torch.equal(horizon_weights(2, 4, 0.0, torch.device("cpu")), torch.ones(2, 4))
+    assert w[0, -1] / w[0, 0] == pytest.approx(4.0)  # power 1: h = 1 weighs 4 times h = 4
+    sq = horizon_weights(1, 4, 2.0, torch.device("cpu"))
+    assert sq[0, -1] / sq[0, 0] == pytest.approx(16.0)
+
+
+def test_horizon_power_weights_the_action_term_by_steps_to_the_goal() -> None:
+    """The action term is the horizon-weighted mean of the per-step cross-entropies; off, the
+    plain mean; every other term is untouched."""
+    batch = random_window(3, 5)
+    off = VARSystem(FitConfig(dim=8))
+    on = VARSystem(FitConfig(dim=8, horizon_power=1.0))
+    on.load_state_dict(off.state_dict())
+    a, b = off.compute_losses(batch), on.compute_losses(batch)
+    with torch.no_grad():
+        ce = torch.nn.functional.cross_entropy(
+            b.policy_logits, batch.action.flatten(), reduction="none"
+        ).view(3, 5)
+    w = 1.0 / torch.arange(5, 0, -1).float()
+    w = w / w.mean()
+    assert torch.allclose(b.terms["action"], (ce * w).mean())
+    assert torch.allclose(a.terms["action"], ce.mean())
+    assert not torch.allclose(a.terms["action"], b.terms["action"])
+    for name in ("forward", "inverse", "consistency"):
+        assert torch.allclose(a.terms[name], b.terms[name])
+
+
 def test_consistency_in_the_papers_units_is_d_times_the_mean() -> None:
     g = torch.Generator().manual_seed(0)
     pred, target = torch.randn(5, 32, generator=g), torch.randn(5, 32, generator=g)
@@ -165,6 +197,9 @@ def test_datamodule_goals_come_from_further_along_the_segment(tiny_dataset: Path
         ("prev_dropout=1.5", "prev_dropout must be in [0, 1]"),
         ("next_goal_weight=-1", "next_goal_weight must be >= 0 and finite, got -1"),
         ("next_goal_weight=nan", "next_goal_weight must be >= 0 and finite, got nan"),
+        ("horizon_power=-1", "horizon_power must be >= 0 and finite, got -1"),
+        ("horizon_power=inf", "horizon_power must be >= 0 and finite, got inf"),
+        ("horizon_power=1,goal_horizon=40", "horizon_power needs goal_horizon=0"),
         ("policy_net=gru", "unknown policy_net 'gru' (valid: lstm, mlp)"),
         ("consistency_units=bits", "unknown consistency_units 'bits' (valid: mean, sum)"),
         ("goal_horizon=5", "goal_horizon must be 0 (the window's last frame) or at least window"),

@@ -123,6 +123,11 @@ class FitConfig:
     the recorded actions). 0 = off (the paper). On the paper's windows only one step of T has
     its goal next, and the policy reaches 0.72 there against the inverse model's 0.93; trained
     on next-frame goals alone it reaches 0.98 (scripts/probes/policy.py --next-frame)"""
+    horizon_power: float = 0.0
+    """weight of each step in the policy's action cross-entropy: h^(−horizon_power), h the
+    steps to the window's last frame, scaled to mean 1 (learn/goal_use.horizon_weights). 0 =
+    every step alike (the paper); 1 gives the last step T/H_T ≈ 5.6 times the mean weight
+    (T = 20). Needs goal_horizon=0"""
     policy_state: str = "reset"
     """the policy's LSTM state in training: reset (every window from zeros, T steps at most)
     or carry (truncated BPTT: batches are lanes of each segment's consecutive windows and the

@@ -40,6 +40,17 @@ def window_horizons(batch_size: int, steps: int, device: torch.device) -> Tensor
     return h[None].expand(batch_size, -1)
 
 
+def horizon_weights(batch_size: int, steps: int, power: float, device: torch.device) -> Tensor:
+    """(B, T) float32 weights h^(−power) of the window's steps, h = T … 1 steps to its last
+    frame, scaled to mean 1 so the action term keeps its size. power 0: all ones (the paper).
+
+    Of a window's T steps only the last few carry the goal: a random walk's action h steps out
+    is as random as the explorer, and the policy trained on all T equally reaches 0.72 at h = 1
+    against 0.92 trained on the last step alone (scripts/probes/policy.py --last-only)."""
+    w = window_horizons(batch_size, steps, device).float().pow(-power)
+    return w / w[0].mean()
+
+
 class GoalUse:
     """Sums for switch-step accuracy/NLL and accuracy by horizon over one validation epoch."""
 

@@ -62,9 +62,13 @@ def inverse_ce(logits: Tensor, action: Tensor) -> Tensor:
     return F.cross_entropy(logits, action)
 
 
-def action_ce(logits: Tensor, action: Tensor) -> Tensor:
-    """Policy behaviour cloning. logits: (N, 4) from the policy, action: (N,) int64 -> mean CE."""
-    return F.cross_entropy(logits, action)
+def action_ce(logits: Tensor, action: Tensor, weight: Tensor | None = None) -> Tensor:
+    """Policy behaviour cloning. logits: (N, 4) from the policy, action: (N,) int64 -> mean CE;
+    with weight (N,) >= 0 the weighted mean Σ w·CE / Σ w (the horizon weighting)."""
+    if weight is None:
+        return F.cross_entropy(logits, action)
+    ce = F.cross_entropy(logits, action, reduction="none")
+    return (weight * ce).sum() / weight.sum()
 
 
 DISTANCE_UNITS = {"mean": False, "sum": True}

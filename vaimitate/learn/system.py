@@ -5,6 +5,7 @@ Per batch of B windows of T transitions (eq. 11, plus the policy's action cross-
     loss = β L_F + (1 − β) L_I + η L_C + action_weight · L_action [+ next_goal_weight · L_next]
 
 (L_next: the policy's cross-entropy with every step's next frame as its goal; off by default)
+(L_action weights a step h actions from its goal by h^(−horizon_power), mean 1; 0 by default)
 
 where L_F is the forward loss named by ``cfg.loss`` (``FORWARD_LOSSES``). The Inverse baseline
 learns no forward model and no policy: its loss is L_I alone. Validation also fits the stop
@@ -26,7 +27,7 @@ from torchmetrics.classification import MulticlassAccuracy
 from vaimitate.config import FitConfig, from_dict, to_dict
 from vaimitate.data.batch import Window
 from vaimitate.learn import losses
-from vaimitate.learn.goal_use import GoalUse, window_horizons
+from vaimitate.learn.goal_use import GoalUse, horizon_weights, window_horizons
 from vaimitate.learn.homing import homing_actions
 from vaimitate.learn.objective import FORWARD_LOSSES, Terms, weighted_sum
 from vaimitate.learn.odometry import env_steps
@@ -186,7 +187,7 @@ class VARSystem(L.LightningModule):
             "inverse": (inverse, 1.0 - cfg.beta),
             "consistency": (losses.consistency(soft, target, cfg.consistency_units), cfg.eta),
             "action": (
-                losses.action_ce(policy_logits, self._policy_target(batch)),
+                losses.action_ce(policy_logits, self._policy_target(batch), self._weights(b, t)),
                 cfg.action_weight,
             ),
         }
@@ -201,6 +202,12 @@ class VARSystem(L.LightningModule):
         return StepOutput(
             loss, named, phi, action, inverse_logits, policy_logits, dist, policy_state
         )
+
+    def _weights(self, b: int, t: int) -> Tensor | None:
+        """(B*T,) the action term's horizon weights (horizon_power > 0), or None: all alike."""
+        if not self.cfg.horizon_power:
+            return None
+        return horizon_weights(b, t, self.cfg.horizon_power, self.device).flatten()
 
     def _policy_target(self, batch: Window) -> Tensor:
         """(B*T,) what the policy's cross-entropy learns: the recorded actions, or the homing

@@ -66,5 +66,9 @@ def check_fit_config(cfg: FitConfig) -> None:
         )
     if not 0.0 <= cfg.next_goal_weight < float("inf"):  # also rejects NaN
         raise ValueError(f"next_goal_weight must be >= 0 and finite, got {cfg.next_goal_weight}")
+    if not 0.0 <= cfg.horizon_power < float("inf"):
+        raise ValueError(f"horizon_power must be >= 0 and finite, got {cfg.horizon_power}")
+    if cfg.horizon_power and cfg.goal_horizon:
+        raise ValueError("horizon_power needs goal_horizon=0 (the window's last frame as goal)")
     if not 0.0 <= cfg.prev_dropout <= 1.0:
         raise ValueError(f"prev_dropout must be in [0, 1], got {cfg.prev_dropout}")
