@@ -193,3 +193,28 @@ def test_the_closures_cache_is_keyed_by_the_code_that_builds_it(
     make_nav_agent(system, ckpt, cfg)
     after = {p.name for p in (dataset_copy / ".cache").glob("nav-closures-*.npy")}
     assert len(after - before) == 1  # built anew under its own key
+
+
+def test_old_caches_of_one_kind_are_pruned_least_recently_used_first(tmp_path: Path) -> None:
+    """Writing a cache keeps the ``keep`` most recently used of its kind (a load counts as a
+    use); other kinds and the temporary files of a save in progress are left alone."""
+    import os
+
+    from vaimitate.navigate.memory import load_pairs, save_atomic
+
+    pairs = np.zeros((3, 2), dtype=np.int64)
+    old = [tmp_path / f"nav-closures-{k:04d}.npy" for k in range(5)]
+    for k, path in enumerate(old):
+        np.save(path, pairs)
+        os.utime(path, (1000 + k, 1000 + k))  # 0000 oldest
+    other = tmp_path / "nav-emb-aaaa.npy"
+    np.save(other, np.zeros((2, 2), dtype=np.float32))
+    os.utime(other, (1, 1))  # older than all, but another kind
+    busy = tmp_path / "nav-closures-ffff.123.tmp.npy"
+    np.save(busy, pairs)
+    os.utime(busy, (1, 1))
+    assert load_pairs(old[0]) is not None  # used now: the newest
+    save_atomic(tmp_path / "nav-closures-new0.npy", pairs, keep=3)
+    left = sorted(p.name for p in tmp_path.glob("nav-closures-*.npy") if ".tmp." not in p.name)
+    assert left == ["nav-closures-0000.npy", "nav-closures-0004.npy", "nav-closures-new0.npy"]
+    assert other.exists() and busy.exists()

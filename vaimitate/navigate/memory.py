@@ -46,16 +46,59 @@ def load_pairs(path: Path) -> np.ndarray | None:
     except (OSError, ValueError, EOFError):  # missing, truncated or not an .npy file
         return None
     ok = pairs.ndim == 2 and pairs.shape[1] == 2 and np.issubdtype(pairs.dtype, np.integer)
+    if ok:
+        touch(path)
     return pairs if ok else None
 
 
-def save_atomic(path: Path, array: np.ndarray) -> None:
+CACHE_KEEP = 8
+"""``prune_cache`` keeps this many of one kind of cache (closures, φ, embeddings): enough for
+several checkpoints and settings side by side, while each change of code or checkpoint writes
+a new key and the old files would otherwise pile up (15 closure caches after round 15)"""
+
+
+def save_atomic(path: Path, array: np.ndarray, keep: int = CACHE_KEEP) -> None:
     """``np.save`` by way of a per-process temporary file and a rename: an interrupted save
-    never leaves a truncated cache, and two runs writing the same cache do not collide."""
+    never leaves a truncated cache, and two runs writing the same cache do not collide. Then
+    the least recently used caches of the same kind beyond ``keep`` go (``prune_cache``)."""
     path.parent.mkdir(exist_ok=True)
     tmp = path.with_suffix(f".{os.getpid()}.tmp.npy")
     np.save(tmp, array)
     tmp.replace(path)
+    prune_cache(path, keep)
+
+
+def cache_kind(path: Path) -> str:
+    """``nav-closures-<key>.npy`` -> ``nav-closures-``: the name up to its key."""
+    return path.name[: path.name.rfind("-") + 1]
+
+
+def touch(path: Path) -> None:
+    """Mark a cache as used now (its mtime), so ``prune_cache`` keeps it; best effort."""
+    try:
+        os.utime(path)
+    except OSError:
+        pass
+
+
+def prune_cache(path: Path, keep: int) -> list[Path]:
+    """Delete the caches of ``path``'s kind in its folder beyond the ``keep`` most recently
+    used (by mtime; ``path`` itself always stays). Returns the deleted paths."""
+    kind = cache_kind(path)
+    if not kind or keep <= 0:
+        return []
+    others = [q for q in path.parent.glob(f"{kind}*.npy") if q != path and ".tmp." not in q.name]
+    others = [q for q in others if cache_kind(q) == kind]
+    # newest first; a file another run deleted meanwhile sorts last and is skipped
+    others.sort(key=lambda q: q.stat().st_mtime if q.exists() else 0.0, reverse=True)
+    gone = []
+    for q in others[keep - 1 :]:
+        try:
+            q.unlink()
+            gone.append(q)
+        except OSError:  # deleted by another run, or read-only data: leave it
+            pass
+    return gone
 
 
 def top_k(sim: np.ndarray, k: int) -> np.ndarray:

@@ -28,7 +28,7 @@ from vaimitate.navigate import posegraph
 from vaimitate.navigate.filter_agent import FilterNavAgent
 from vaimitate.navigate.graph import graph_closures, graph_on
 from vaimitate.navigate.macro_agent import MacroNavAgent
-from vaimitate.navigate.memory import save_atomic
+from vaimitate.navigate.memory import save_atomic, touch
 from vaimitate.navigate.nav_agent import NavAgent
 from vaimitate.navigate.scores import SCORES
 from vaimitate.navigate.stopping import STOP_SCORES
@@ -135,6 +135,7 @@ def _cached(cache: Path, rows: int, compute: Callable[[], np.ndarray]) -> np.nda
     try:
         out = np.load(cache)
         if out.shape[0] == rows and out.dtype == np.float32:
+            touch(cache)
             return out
     except (OSError, ValueError, EOFError):
         pass
