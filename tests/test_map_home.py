@@ -216,3 +216,42 @@ def test_arrival_waits_for_a_fix_its_dead_reckoning_confirms(
         agent.map_pose[b] = [0.3, 0.0, 0.0]  # a, carried 0.1 m ahead, lands 0.2 m short of b
         assert seen(a, False) is None
         assert seen(b, True) == [FORWARD] * ahead  # from 0.3 m or from 0.2 m to 0.5 m
+
+
+def test_the_map_vetoes_a_stop_it_puts_far_from_the_goal(
+    world: World, tiny_checkpoints: dict[str, Path]
+) -> None:
+    """nav.map_veto_m: where the stop rule passes at a view the map places 1.5 m from the goal,
+    the agent drives on (the trace marks the veto); 0.6 m away, or with the veto off, it stops
+    (its homing off here), and an unsure match or another part of the map vetoes nothing."""
+    system = load_system(tiny_checkpoints["ours"])
+    world.robot.set_pose(0.0, 0.0, 0.0)
+    view = to_model_view(world.render()[None])[0]
+    base = dict(map_home_max=0.0, arrive_m=0.0, stop_p=0.0, stop_hops=1e9)
+    veto = make_nav_agent(system, tiny_checkpoints["ours"], NavConfig(**base, map_veto_m=1.0))
+    off = make_nav_agent(system, tiny_checkpoints["ours"], NavConfig(**base))
+    assert veto.map_pose is not None and off.map_pose is None  # the veto needs the map
+
+    def at(agent, goal_x: float, other_part: bool = False) -> int | None:
+        agent.reset(view, np.random.default_rng(0))
+        n = len(agent.u)
+        here = int(np.setdiff1d(np.arange(n), agent.goal_nodes)[0])
+        agent.map_pose, agent.map_part = np.zeros((n, 3)), np.zeros(n, np.int64)
+        agent.map_pose[agent.goal_nodes] = [goal_x, 0.0, 0.0]
+        if other_part:
+            agent.map_part[here] = 1
+        agent._matched, agent._match = view, (np.array([here]), np.array([0.9]))
+        agent.hits, agent.to_goal = 1, np.zeros(n)  # the stop's score passed, beside the goal
+        return agent._finish(view)
+
+    assert at(veto, 1.5) is None and veto.vetoed  # a look-alike: drive on
+    assert at(veto, 0.6) == STOP and not veto.vetoed  # near enough: the stop stands
+    sure = veto.cfg
+    veto.cfg = NavConfig(**base, map_veto_m=1.0, arrive_p=0.95)
+    assert at(veto, 1.5) == STOP  # the match (0.9) is not sure enough: no veto
+    veto.cfg = sure
+    assert at(veto, 1.5, other_part=True) == STOP  # the map cannot tell: no veto
+    assert at(off, 1.5) == STOP  # off: the stop rule alone
+    at(veto, 1.5)
+    veto._log([])  # the view's trace entry marks the veto (the diagnosis counts them)
+    assert veto.trace[-1].get("veto") is True and "event" not in veto.trace[-1]

@@ -168,6 +168,7 @@ def _graph_part(
         "wrong_edges": _followed_wrong(trace, truth),
         "stop_view": end[0],
         "stop_by": end[1],
+        "vetoes": sum(1 for e in trace if e.get("veto")),
     }
 
 

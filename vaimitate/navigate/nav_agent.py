@@ -99,6 +99,7 @@ class NavAgent(Stopping):
         self.advanced = False  # the last action was the plan's next move ...
         self.expect = 0  # ... so the robot should be at plan[expect]
         self.hits, self.bump, self.queue = 0, False, []
+        self.vetoed = False  # the map vetoed this view's stop (nav.map_veto_m; for the trace)
         self.goal_p = (0.0, 0.0)  # P(same place), P(reachable) of the last view and the goal
         self.view_cost = float("inf")  # the cheapest path cost from the view's same-place nodes
         self._matched: np.ndarray | None = None  # the view ``_match`` was searched for
@@ -302,6 +303,7 @@ class NavAgent(Stopping):
         self.trace.append(
             {
                 **({"event": event} if event else {}),
+                **({"veto": True} if self.vetoed else {}),
                 "node": self.node,
                 "plan": plan,
                 "goal_nodes": self.goal_nodes,

@@ -100,6 +100,7 @@ def check_nav_config(cfg: NavConfig) -> None:
         "map_home_min",
         "map_home_tol",
         "arrive_m",
+        "map_veto_m",
         "arrive_confirm",
         "arrive_confirm_m",
         "arrive_goal_k",
@@ -183,7 +184,7 @@ def make_nav_agent(system: VARSystem, checkpoint: Path, cfg: NavConfig) -> NavAg
     phi, u = node_features(system, checkpoint, folder, cat, cfg.controller == "inverse")
     scorer = SCORES[cfg.score](system, heads)
     pairs = graph_closures(scorer, u, cat, folder, cfg)
-    homes = cfg.map_home_max > 0 or cfg.arrive_m > 0
+    homes = cfg.map_home_max > 0 or cfg.arrive_m > 0 or cfg.map_veto_m > 0
     if homes or cfg.map_check:  # the metric map, from the recorded actions and the closures
         pose, part, keep = posegraph.solve(catalog_odometry(cat), cat.segment, pairs)
         if cfg.map_check:

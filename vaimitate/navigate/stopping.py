@@ -11,6 +11,8 @@ Per view, before the agent acts (``_finish``):
    ``stop_against``) at least ``stop_p`` on ``stop_steps`` consecutive views, and the view near
    a goal node on the graph (``stop_where``, ``stop_hops``). When it passes, the agent homes on
    the map if the map puts the goal ``map_home_min``-``map_home_max`` away (round 8), then stops;
+   with ``map_veto_m`` > 0 (round 16) it does not stop where the map puts the view's best node
+   farther than that from the goal (``_veto``: a look-alike), and drives on;
 2. else, with ``arrive_m`` > 0 (round 9), arrival on the map (``_arrival``): the view's best
    node sure enough (``arrive_p``, ``arrive_goal_p``) and within ``arrive_m`` of the goal's
    place on the map; the agent homes from there and stops. With ``arrive_confirm`` > 0 (round
@@ -29,7 +31,7 @@ import numpy as np
 
 from vaimitate.learn.odometry import FORWARD
 from vaimitate.navigate.agents import STOP
-from vaimitate.navigate.map_home import carry, mean_pose, plan_home
+from vaimitate.navigate.map_home import carry, goal_place, mean_pose, plan_home
 
 STOP_SCORES = ("near", "reach")
 """nav.stop_score -> the index in ``goal_p``"""
@@ -41,7 +43,8 @@ class Stopping:
     def _finish(self, u: np.ndarray) -> int | None:
         """STOP or the first move home, where the stop rule passes or the map says the goal is
         already near; None: drive on."""
-        if self._at_goal(u):
+        self.vetoed = False
+        if self._at_goal(u) and not self._veto(u):
             self._log([], "stop")
             return self._stop(u)
         moves = self._arrival(u)
@@ -55,6 +58,20 @@ class Stopping:
         found, p = self._matches(u)
         b = int(np.argmax(p))
         return int(found[b]), float(p[b])
+
+    def _veto(self, u: np.ndarray) -> bool:
+        """``map_veto_m`` > 0: True where the map puts the view's best node, sure enough
+        (``arrive_p``) and on the goal's part, farther than ``map_veto_m`` from the goal's
+        place: the stop rule fired at a look-alike, so the agent drives on."""
+        cfg, pose, part = self.cfg, self.map_pose, self.map_part
+        if cfg.map_veto_m <= 0 or pose is None or part is None:
+            return False
+        node, p = self._best(u)
+        if p < cfg.arrive_p or part[node] != part[self.goal_nodes[0]]:
+            return False
+        goal = goal_place(pose, part, self.goal_nodes)
+        self.vetoed = bool(np.hypot(*(goal[:2] - pose[node, :2])) > cfg.map_veto_m)
+        return self.vetoed
 
     def _homing(self, u: np.ndarray) -> list[int]:
         """Where the stop rule passed: the moves home on the map from the view's best node
