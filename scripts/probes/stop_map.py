@@ -63,7 +63,8 @@ def main() -> None:
     for (cause, homed), dists in sorted(groups.items()):
         a = np.asarray(dists)
         how = "homed" if homed else "stopped at once"
-        print(f"  {cause:24s} {how:16s} n={len(a):3d} far={int(((a > args.veto) & np.isfinite(a)).sum()):3d}", end="")
+        far = int(((a > args.veto) & np.isfinite(a)).sum())
+        print(f"  {cause:24s} {how:16s} n={len(a):3d} far={far:3d}", end="")
         print(f" median={np.median(a):.2f}  {np.round(np.sort(a), 2).tolist()}")
     if control:
         c = np.abs(np.asarray(control))
