@@ -7,10 +7,11 @@ Graph build (closures only, no cache): ours is the verified closures (chunked to
 the head on each, the aligned-window check); the bare one is the unverified mutual nearest
 neighbours over the same features (the same F x F similarities, no head, no check).
 The metric map (posegraph.py, for ``nav.map_home``) against the bare path it starts from,
-each segment's odometry alone; ``map_check_s`` the planner's graph rebuilt without the closures
-the map drops (``nav.map_check``). Per view: ours is ``NavAgent.act`` (encode, re-localise, stop
-test, plan, waypoint, controller) on recorded views of the dataset; the bare one is what every
-learned agent pays per view, the encoding (φ, or the reach stage's pixel encoder: what the
+each segment's odometry alone, and read back from its cache (``map_cached_s``; the whole
+agent's build with every cache warm is ``agent_build_cached_s``); ``map_check_s`` the
+planner's graph rebuilt without the closures the map drops (``nav.map_check``). Per view:
+ours is ``NavAgent.act`` (encode, re-localise, stop test, plan, waypoint, controller) on
+recorded views of the dataset; the bare one is what every learned agent pays per view, the encoding (φ, or the reach stage's pixel encoder: what the
 nodes hold) and one similarity search over the nodes. Rendering is left out of both.
 """
 
@@ -31,7 +32,7 @@ from vaimitate.learn.reach_stage import reads_rgb, stage_frames, view_features
 from vaimitate.navigate import posegraph
 from vaimitate.navigate.graph import graph_on, per_frame, verified_closures
 from vaimitate.navigate.memory import top_k
-from vaimitate.navigate.nav_build import make_nav_agent, node_features
+from vaimitate.navigate.nav_build import make_nav_agent, metric_map, node_features
 from vaimitate.navigate.neighbours import mutual_neighbours
 from vaimitate.navigate.scores import HeadScore
 
@@ -71,7 +72,14 @@ def main(argv: list[str] | None = None) -> dict:
     graph_on(u, cat, checked, args.data, cfg)
     check_s = time.perf_counter() - start
 
+    metric_map(cat, pairs, args.data)  # solved, or read, and cached: the next read is warm
+    start = time.perf_counter()
+    metric_map(cat, pairs, args.data)
+    map_cached_s = time.perf_counter() - start
+    make_nav_agent(system, args.checkpoint, cfg)
+    start = time.perf_counter()  # every cache warm: what each evaluation pays to start
     agent = make_nav_agent(system, args.checkpoint, cfg)
+    agent_cached_s = time.perf_counter() - start
     kind = "rgb" if reads_rgb(system.reach_heads) else "pixels"  # what the agent's views are
     frames = stage_frames(cat, args.data / ".cache", kind)
     rng = np.random.default_rng(0)
@@ -95,6 +103,8 @@ def main(argv: list[str] | None = None) -> dict:
         "per_frame_s": round(spread_s, 3),
         "map_s": round(map_s, 2),
         "bare_odometry_s": round(bare_map, 3),
+        "map_cached_s": round(map_cached_s, 3),
+        "agent_build_cached_s": round(agent_cached_s, 2),
         "map_check_s": round(check_s, 3),
         "map_checked_closures": len(checked),
         "closures": len(pairs),
@@ -109,8 +119,9 @@ def main(argv: list[str] | None = None) -> dict:
     print(f"per view: ratio nav/bare {res['ratio_view_vs_bare']}")
     print(
         f"metric map: {res['map_s']} s, ratio to the segments' odometry alone "
-        f"{round(map_s / max(bare_map, 1e-9), 1)}"
+        f"{round(map_s / max(bare_map, 1e-9), 1)}; read from its cache {res['map_cached_s']} s"
     )
+    print(f"agent build, every cache warm: {res['agent_build_cached_s']} s")
     return res
 
 

@@ -83,6 +83,7 @@ def test_bench_nav_runs(
     assert res["frames"] > 0 and res["ms_per_view"] > 0 and res["bare_ms_per_view"] > 0
     assert res["ratio_build_vs_bare"] > 0 and "per view: ratio nav/bare" in out
     assert res["map_s"] >= 0 and "metric map:" in out
+    assert res["map_cached_s"] >= 0 and res["agent_build_cached_s"] > 0
 
 
 def test_bad_precision_is_one_line(tiny_dataset: Path, tmp_path: Path) -> None:

@@ -218,3 +218,32 @@ def test_old_caches_of_one_kind_are_pruned_least_recently_used_first(tmp_path: P
     left = sorted(p.name for p in tmp_path.glob("nav-closures-*.npy") if ".tmp." not in p.name)
     assert left == ["nav-closures-0000.npy", "nav-closures-0004.npy", "nav-closures-new0.npy"]
     assert other.exists() and busy.exists()
+
+
+def test_the_metric_map_is_cached_and_a_damaged_cache_solved_again(
+    dataset_copy: Path, tiny_checkpoints: dict[str, Path]
+) -> None:
+    """The agent's map is the solver's own answer, whether solved or read back; a truncated
+    cache is solved again and rewritten."""
+    from vaimitate.data.frames import load_catalog
+    from vaimitate.learn.odometry import catalog_odometry
+    from vaimitate.navigate import posegraph
+
+    ckpt = tiny_checkpoints["ours"]
+    system = load_system(ckpt)
+    cfg = NavConfig(data=str(dataset_copy), closures="mutual", closure_dist=2.0)
+    for old in (dataset_copy / ".cache").glob("nav-map-*.npz"):  # other tests' maps
+        old.unlink()
+    first = make_nav_agent(system, ckpt, cfg)
+    (cache,) = (dataset_copy / ".cache").glob("nav-map-*.npz")
+    cat = load_catalog(dataset_copy)
+    pairs = graph.graph_closures(first.scorer, first.u, cat, dataset_copy, cfg)
+    pose, part, _ = posegraph.solve(catalog_odometry(cat), cat.segment, pairs)
+    again = make_nav_agent(system, ckpt, cfg)  # read back
+    for agent in (first, again):
+        assert np.array_equal(agent.map_pose, pose) and np.array_equal(agent.map_part, part)
+    cache.write_bytes(cache.read_bytes()[:40])
+    third = make_nav_agent(system, ckpt, cfg)
+    assert np.array_equal(third.map_pose, pose)
+    with np.load(cache) as z:
+        assert np.array_equal(z["pose"], pose)

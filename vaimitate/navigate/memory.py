@@ -57,13 +57,19 @@ several checkpoints and settings side by side, while each change of code or chec
 a new key and the old files would otherwise pile up (15 closure caches after round 15)"""
 
 
-def save_atomic(path: Path, array: np.ndarray, keep: int = CACHE_KEEP) -> None:
-    """``np.save`` by way of a per-process temporary file and a rename: an interrupted save
-    never leaves a truncated cache, and two runs writing the same cache do not collide. Then
-    the least recently used caches of the same kind beyond ``keep`` go (``prune_cache``)."""
+def save_atomic(
+    path: Path, array: np.ndarray | dict[str, np.ndarray], keep: int = CACHE_KEEP
+) -> None:
+    """``np.save`` (a dict of arrays: ``np.savez`` to a ``.npz`` path) by way of a
+    per-process temporary file and a rename: an interrupted save never leaves a truncated
+    cache, and two runs writing the same cache do not collide. Then the least recently used
+    caches of the same kind beyond ``keep`` go (``prune_cache``)."""
     path.parent.mkdir(exist_ok=True)
-    tmp = path.with_suffix(f".{os.getpid()}.tmp.npy")
-    np.save(tmp, array)
+    tmp = path.with_suffix(f".{os.getpid()}.tmp{path.suffix}")
+    if isinstance(array, dict):
+        np.savez(tmp, **array)
+    else:
+        np.save(tmp, array)
     tmp.replace(path)
     prune_cache(path, keep)
 
@@ -87,7 +93,8 @@ def prune_cache(path: Path, keep: int) -> list[Path]:
     kind = cache_kind(path)
     if not kind or keep <= 0:
         return []
-    others = [q for q in path.parent.glob(f"{kind}*.npy") if q != path and ".tmp." not in q.name]
+    others = path.parent.glob(f"{kind}*{path.suffix}")
+    others = [q for q in others if q != path and ".tmp." not in q.name]
     others = [q for q in others if cache_kind(q) == kind]
     # newest first; a file another run deleted meanwhile sorts last and is skipped
     others.sort(key=lambda q: q.stat().st_mtime if q.exists() else 0.0, reverse=True)

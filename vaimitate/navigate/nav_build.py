@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import functools
 import hashlib
+import zipfile
 from collections.abc import Callable
 from pathlib import Path
 
@@ -19,6 +20,7 @@ import yaml
 from vaimitate.config import ConfigError, NavConfig
 from vaimitate.data.frames import Catalog, MemoryFrames, load_catalog
 from vaimitate.data.validate import DatasetError
+from vaimitate.learn import odometry
 from vaimitate.learn.fit import FitError
 from vaimitate.learn.odometry import catalog_odometry
 from vaimitate.learn.reach import encode_frames
@@ -168,6 +170,31 @@ def node_features(
     return phi, unit.astype(np.float32)
 
 
+def metric_map(
+    cat: Catalog, pairs: np.ndarray, folder: Path
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``posegraph.solve`` on ``cat``'s recorded actions and these (E, 2) closures: (F, 3) map
+    poses, (F,) connected sets, (E,) bool closures kept. Cached in ``folder/.cache`` by the
+    closures, the data and the solver's code: the solve takes about 3 s on 70K frames, and
+    every agent built on the same graph solves the same map."""
+    key = hashlib.sha256(np.ascontiguousarray(pairs).tobytes())
+    key.update(cat.fingerprint.encode())
+    for module in (posegraph, odometry):
+        key.update(Path(module.__file__).read_bytes())
+    cache = folder / ".cache" / f"nav-map-{key.hexdigest()[:16]}.npz"
+    try:
+        with np.load(cache) as z:
+            pose, part, keep = z["pose"], z["part"], z["keep"]
+        if pose.shape == (len(cat.action), 3) and keep.shape == (len(pairs),):
+            touch(cache)
+            return pose, part, keep
+    except (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile):  # solve again
+        pass
+    pose, part, keep = posegraph.solve(catalog_odometry(cat), cat.segment, pairs)
+    save_atomic(cache, {"pose": pose, "part": part, "keep": keep})
+    return pose, part, keep
+
+
 def make_nav_agent(system: VARSystem, checkpoint: Path, cfg: NavConfig) -> NavAgent:
     """The agent for one checkpoint: its heads, its dataset's graph (built or cached)."""
     check_nav_config(cfg)
@@ -186,7 +213,7 @@ def make_nav_agent(system: VARSystem, checkpoint: Path, cfg: NavConfig) -> NavAg
     pairs = graph_closures(scorer, u, cat, folder, cfg)
     homes = cfg.map_home_max > 0 or cfg.arrive_m > 0 or cfg.map_veto_m > 0
     if homes or cfg.map_check:  # the metric map, from the recorded actions and the closures
-        pose, part, keep = posegraph.solve(catalog_odometry(cat), cat.segment, pairs)
+        pose, part, keep = metric_map(cat, pairs, folder)
         if cfg.map_check:
             # the closures the map rejects are mostly wrong: plan without them (the map's
             # last solve used the kept closures alone, so it is the same map either way)
