@@ -6,13 +6,14 @@
 Graph build (closures only, no cache): ours is the verified closures (chunked top-k candidates,
 the head on each, the aligned-window check); the bare one is the unverified mutual nearest
 neighbours over the same features (the same F x F similarities, no head, no check).
-The metric map (posegraph.py, for ``nav.map_home``) against the bare path it starts from,
-each segment's odometry alone, and read back from its cache (``map_cached_s``; the whole
-agent's build with every cache warm is ``agent_build_cached_s``); ``map_check_s`` the
-planner's graph rebuilt without the closures the map drops (``nav.map_check``). Per view:
-ours is ``NavAgent.act`` (encode, re-localise, stop test, plan, waypoint, controller) on
-recorded views of the dataset; the bare one is what every learned agent pays per view, the encoding (φ, or the reach stage's pixel encoder: what the
-nodes hold) and one similarity search over the nodes. Rendering is left out of both.
+The metric map (posegraph.py, for ``nav.map_home``) against the bare path it starts from, each
+segment's odometry alone, and read back from its cache (``map_cached_s``; the whole agent's
+build with every cache warm is ``agent_build_cached_s``); ``map_check_s`` the planner's graph
+rebuilt without the closures the map drops (``nav.map_check``). Per view: ours is
+``NavAgent.act`` (encode, re-localise, stop test, plan, waypoint, controller) on recorded views
+of the dataset; the bare one is what every learned agent pays per view, the encoding (φ, or the
+reach stage's pixel encoder: what the nodes hold) and one similarity search over the nodes.
+Rendering is left out of both.
 """
 
 from __future__ import annotations
