@@ -116,11 +116,13 @@ class NavConfig:
     """... driving to within this of the goal's map position, then turning to its heading"""
     map_home_turn: bool = False
     """... and, nearer than ``map_home_min``, turn to the goal's heading before stopping"""
-    map_veto_m: float = 0.0
+    map_veto_m: float = 1.0
     """> 0: where the stop rule passes but the map puts the view's best node (P(same place) at
     least ``arrive_p``, on the goal's part of the map) farther than this many metres from the
     goal's place, the agent does not stop: the view is a look-alike, and it drives on (round
-    16; the map's verdict on a stop, as ``map_check`` is its verdict on a closure). 0: off"""
+    16; the map's verdict on a stop, as ``map_check`` is its verdict on a closure). 0: off, as
+    before. One value registered (``map_home_max``), dev + dev2 + dev3, seeds 0-2: 409 -> 415
+    of 510, 6 saved and 0 spoiled (docs/nav-study.md)"""
     arrive_m: float = 0.5
     """> 0: also home where the stop has not fired, once the view's best node is within this
     many metres of the goal's place on the metric map (navigate/map_home.py ``plan_home``;
