@@ -297,6 +297,8 @@ def test_bad_nav_and_reach_settings_are_one_line(
         "nav.arrive_goal_k=-1",
         "nav.arrive_tol=0",
         "nav.map_check=maybe",
+        "nav.map_veto_m=-1",
+        "nav.map_veto_m=nan",
     ):
         res = runner.invoke(
             app,

@@ -107,7 +107,8 @@ def check_nav_config(cfg: NavConfig) -> None:
         "arrive_confirm_m",
         "arrive_goal_k",
     )
-    if min(getattr(cfg, k) for k in nonneg) < 0 or cfg.closure_cost <= 0:
+    # `not v >= 0` also catches NaN, which `v < 0` lets through as a silent 'off'
+    if any(not getattr(cfg, k) >= 0 for k in nonneg) or not cfg.closure_cost > 0:
         raise ConfigError(f"nav.{', nav.'.join(nonneg)} must be >= 0 and nav.closure_cost positive")
     if cfg.arrive_tol <= 0:
         raise ConfigError(f"nav.arrive_tol must be positive (metres), got {cfg.arrive_tol}")
