@@ -108,8 +108,11 @@ def check_nav_config(cfg: NavConfig) -> None:
         "arrive_goal_k",
     )
     # `not v >= 0` also catches NaN, which `v < 0` lets through as a silent 'off'
-    if any(not getattr(cfg, k) >= 0 for k in nonneg) or not cfg.closure_cost > 0:
-        raise ConfigError(f"nav.{', nav.'.join(nonneg)} must be >= 0 and nav.closure_cost positive")
+    bad = [k for k in nonneg if not getattr(cfg, k) >= 0]
+    if bad:
+        raise ConfigError(f"nav.{bad[0]} must be >= 0, got {getattr(cfg, bad[0])}")
+    if not cfg.closure_cost > 0:
+        raise ConfigError(f"nav.closure_cost must be positive, got {cfg.closure_cost}")
     if cfg.arrive_tol <= 0:
         raise ConfigError(f"nav.arrive_tol must be positive (metres), got {cfg.arrive_tol}")
     if 0 < cfg.map_home_max <= cfg.map_home_min:
