@@ -52,7 +52,7 @@ def load_pairs(path: Path) -> np.ndarray | None:
 
 
 CACHE_KEEP = 8
-"""``prune_cache`` keeps this many of one kind of cache (closures, φ, embeddings): enough for
+"""``prune_cache`` keeps this many of one kind of cache (closures, φ, embeddings, maps): enough for
 several checkpoints and settings side by side, while each change of code or checkpoint writes
 a new key and the old files would otherwise pile up (15 closure caches after round 15)"""
 
