@@ -47,22 +47,13 @@ def main() -> None:
     ap.add_argument(
         "--facing", choices=("away", "any"), default="away", help="start heading vs the goal"
     )
-    ap.add_argument(
-        "--avoid",
-        action="append",
-        default=[],
-        help="episodes file whose starts and goals no new start or goal may be within "
-        "--avoid-m of (repeatable)",
-    )
-    ap.add_argument("--avoid-m", type=float, default=0.5)
-    ap.add_argument(
-        "--avoid-loose",
-        action="append",
-        default=[],
-        help="episodes file to keep only --avoid-loose-m away from (repeatable): the tuning "
-        "files, once the room is too full to keep every file 0.5 m away",
-    )
-    ap.add_argument("--avoid-loose-m", type=float, default=0.3)
+    for flag, metres, why in (
+        ("--avoid", 0.5, ""),
+        ("--avoid-loose", 0.3, ": the tuning files, once the room is too full for 0.5 m"),
+    ):  # a file's starts and goals, and how near a new start or goal may come to them
+        what = f"episodes file no new start or goal may come within {flag}-m of (repeatable)"
+        ap.add_argument(flag, action="append", default=[], help=what + why)
+        ap.add_argument(f"{flag}-m", type=float, default=metres)
     args = ap.parse_args()
     cfg = dataclasses.replace(
         EvalConfig(), min_path=args.min_path, max_path=args.max_path, overlap=args.overlap

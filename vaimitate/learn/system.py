@@ -182,12 +182,13 @@ class VARSystem(L.LightningModule):
         trunk_t = trunk[: b * t1].unflatten(0, (b, t1))[:, :-1].flatten(0, 1)  # (B*T, ...)
         soft = self.state_model.head(trunk_t, policy_logits.softmax(-1))  # (B*T, D)
 
+        weight = self._weights(b, t, action)  # None unless horizon_power > 0
         terms: Terms = {
             "forward": (weighted_sum(parts), cfg.beta),
             "inverse": (inverse, 1.0 - cfg.beta),
             "consistency": (losses.consistency(soft, target, cfg.consistency_units), cfg.eta),
             "action": (
-                losses.action_ce(policy_logits, self._policy_target(batch), self._weights(b, t)),
+                losses.action_ce(policy_logits, self._policy_target(batch), weight),
                 cfg.action_weight,
             ),
         }
@@ -203,11 +204,12 @@ class VARSystem(L.LightningModule):
             loss, named, phi, action, inverse_logits, policy_logits, dist, policy_state
         )
 
-    def _weights(self, b: int, t: int) -> Tensor | None:
-        """(B*T,) the action term's horizon weights (horizon_power > 0), or None: all alike."""
+    def _weights(self, b: int, t: int, like: Tensor) -> Tensor | None:
+        """(B*T,) the action term's horizon weights (horizon_power > 0) on ``like``'s device,
+        or None: all alike."""
         if not self.cfg.horizon_power:
             return None
-        return horizon_weights(b, t, self.cfg.horizon_power, self.device).flatten()
+        return horizon_weights(b, t, self.cfg.horizon_power, like.device).flatten()
 
     def _policy_target(self, batch: Window) -> Tensor:
         """(B*T,) what the policy's cross-entropy learns: the recorded actions, or the homing

@@ -312,6 +312,7 @@ class NavAgent(Stopping):
                 "view_to_goal": _finite(self.view_cost),
             }
         )
+        self.vetoed = False  # a veto marks its own view's entry only (homing views log too)
 
 
 def mean_probs(logits: np.ndarray) -> np.ndarray:

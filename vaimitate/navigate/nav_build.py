@@ -215,8 +215,8 @@ def make_nav_agent(system: VARSystem, checkpoint: Path, cfg: NavConfig) -> NavAg
     phi, u = node_features(system, checkpoint, folder, cat, cfg.controller == "inverse")
     scorer = SCORES[cfg.score](system, heads)
     pairs = graph_closures(scorer, u, cat, folder, cfg)
-    homes = cfg.map_home_max > 0 or cfg.arrive_m > 0 or cfg.map_veto_m > 0
-    if homes or cfg.map_check:  # the metric map, from the recorded actions and the closures
+    reads_map = cfg.map_home_max > 0 or cfg.arrive_m > 0 or cfg.map_veto_m > 0
+    if reads_map or cfg.map_check:  # the metric map, from the recorded actions and the closures
         pose, part, keep = metric_map(cat, pairs, folder)
         if cfg.map_check:
             # the closures the map rejects are mostly wrong: plan without them (the map's
@@ -228,6 +228,6 @@ def make_nav_agent(system: VARSystem, checkpoint: Path, cfg: NavConfig) -> NavAg
     else:
         kind = MacroNavAgent if cfg.execute == "macro" else NavAgent
         agent = kind(system, scorer, graph, cfg, phi)
-    if homes:
+    if reads_map:  # homing, arrival and the veto read it
         agent.map_pose, agent.map_part = pose, part
     return agent

@@ -43,7 +43,6 @@ class Stopping:
     def _finish(self, u: np.ndarray) -> int | None:
         """STOP or the first move home, where the stop rule passes or the map says the goal is
         already near; None: drive on."""
-        self.vetoed = False
         if self._at_goal(u) and not self._veto(u):
             self._log([], "stop")
             return self._stop(u)
