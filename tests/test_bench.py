@@ -35,7 +35,7 @@ def printed_json(out: str) -> dict[str, Any]:
 
 
 def test_every_bench_script_has_a_smoke_test() -> None:
-    tested = {"bench_collect", "bench_fit", "bench_nav"}
+    tested = {"bench_collect", "bench_fit", "bench_nav", "bench_planner"}
     assert {p.stem for p in BENCH.glob("*.py")} == tested
 
 
@@ -48,6 +48,13 @@ def test_bench_collect_runs(capsys: pytest.CaptureFixture[str]) -> None:
         assert res[key] > 0, key
     assert res["gzip1_bytes_per_transition"] > 0 and res["gzip3_bytes_per_transition"] > 0
     assert 0 < res["ratio_collect_vs_bare"] and "ratio collect/bare" in out
+
+
+def test_bench_planner_runs(capsys: pytest.CaptureFixture[str]) -> None:
+    res = script("bench_planner").main(["--episodes", "default"])
+    out = capsys.readouterr().out
+    assert printed_json(out)["files"]["default"]["paths"] == 4
+    assert res["bearing_s"] > 0 and res["max_s"] > 0 and "all: ratio bearing/max" in out
 
 
 @pytest.mark.slow

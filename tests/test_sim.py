@@ -13,6 +13,7 @@ import pytest
 from vaimitate.config import CollectConfig, EnvConfig
 from vaimitate.sim.camera import to_model_view
 from vaimitate.sim.explore import ActionSampler, explore
+from vaimitate.sim.planner import BOUNDS, Region, shortest_path
 from vaimitate.sim.robot import RADIUS
 from vaimitate.sim.room import RoomError, load_layout
 from vaimitate.sim.world import World
@@ -138,3 +139,23 @@ def test_pybullet_banner_is_silenced_on_import_and_connect() -> None:
     run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert run.stdout == "done\n"
     assert "build time" not in run.stderr
+
+
+def test_every_astar_bound_finds_the_breadth_first_length(world: World) -> None:
+    """The planner's bounds are admissible: on start/goal pairs in the real room (furniture
+    and walls in the way for some), each finds the length a breadth-first search finds."""
+    rng = np.random.default_rng(3)
+    lengths = {name: [] for name in BOUNDS}
+    while len(lengths["none"]) < 10:
+        x, y, yaw = world.random_free_pose(rng)
+        r, b = rng.uniform(0.6, 1.0), yaw + rng.uniform(-1.5, 1.5)  # ahead, to either side
+        gx, gy = x + r * math.cos(b), y + r * math.sin(b)
+        if not world.is_free(gx, gy):
+            continue
+        goal = Region(gx, gy, b + rng.uniform(-1.5, 1.5), 0.5, 45.0)
+        for name in BOUNDS:
+            path = shortest_path(world, (x, y, yaw), goal, max_steps=11, bound=name)
+            lengths[name].append(None if path is None else len(path))
+    assert lengths["bearing"] == lengths["none"] == lengths["max"]
+    found = [n for n in lengths["none"] if n is not None]
+    assert len(found) >= 6 and max(found) >= 8  # not only the trivial pairs

@@ -35,26 +35,53 @@ class Region:
         )
 
 
+BOUNDS = {
+    # forward moves and turns are separate actions, so their bounds add
+    "bearing": lambda d, a, c: d + max(a, c),
+    "max": lambda d, a, c: max(d, a),  # the bound until round 17: ~4x the states searched
+    "none": lambda d, a, c: 0.0,  # uniform cost: breadth first
+}
+"""A* lower bounds on the actions left, from the forward steps to the goal's disc ``d``, the
+turns to its heading ``a`` and the turns to face into the disc ``c``. All are admissible, so
+all give the same shortest lengths: ``bearing`` is the default, ``max`` the bound before it,
+``none`` a breadth-first search (tests/test_sim.py, bench/bench_planner.py). ``c`` holds
+because the sum of the forward steps' vectors must point into the disc, and that sum lies in
+the span of the headings visited; the final heading needs ``a`` turns of that span too."""
+
+
 def shortest_path(
-    world: World, start: Pose, goal: Region, max_steps: int = 80, max_nodes: int = 200_000
+    world: World,
+    start: Pose,
+    goal: Region,
+    max_steps: int = 80,
+    max_nodes: int = 200_000,
+    bound: str = "bearing",
 ) -> list[int] | None:
     """The fewest actions (0 forward, 1 right, 2 left) from ``start`` into ``goal``, or None.
 
     Positions are merged on a 1 cm grid: two lattice paths that end within a centimetre with the
     same heading are the same state, which keeps the search small without changing its length.
+    ``bound`` names the A* heuristic (``BOUNDS``).
     """
     step = world.env.forward_step_m
     turn = math.radians(world.env.turn_step_deg)
     n_head = round(2 * math.pi / turn)
+    tol_rad = math.radians(goal.tol_deg)
+    lower = BOUNDS[bound]
 
     def key(x: float, y: float, h: int) -> tuple[int, int, int]:
         return round(x * 100), round(y * 100), h % n_head
 
     def heuristic(x: float, y: float, h: int) -> float:
-        # admissible: each forward step covers at most `step` metres, each turn `turn` radians
-        d = max(0.0, math.hypot(x - goal.x, y - goal.y) - goal.tol_m) / step
-        a = max(0.0, abs(math.degrees(wrap(h * turn + start[2] - goal.yaw))) - goal.tol_deg)
-        return max(d, a / world.env.turn_step_deg)
+        yaw = h * turn + start[2]
+        dist = math.hypot(x - goal.x, y - goal.y)
+        d = max(0.0, dist - goal.tol_m) / step
+        a = max(0.0, abs(wrap(yaw - goal.yaw)) - tol_rad) / turn
+        c = 0.0
+        if dist > goal.tol_m:  # the disc seen from here: its bearing against its half-width
+            off = abs(wrap(math.atan2(goal.y - y, goal.x - x) - yaw))
+            c = max(0.0, off - math.asin(goal.tol_m / dist)) / turn
+        return lower(d, a, c)
 
     x0, y0 = start[0], start[1]
     free: dict[tuple[int, int], bool] = {}
