@@ -62,6 +62,8 @@ ROWS: dict[str, list[str]] = {
     # goal carries the action, count more (a softer `--last-only` of scripts/probes/policy.py)
     "horizon-w1": ["--set", "horizon_power=1"],
     "horizon-w2": ["--set", "horizon_power=2"],
+    # the same weighting on the ZSI baseline: Table IV's comparison under the weighted loss
+    "zsi-horizon-w2": ["--config", "zsi", "--set", "horizon_power=2"],
     "homing": [*("--set", "policy_target=odometry", "--set", "eta=0", "--set", "prev_action=none")],
     "mlp-homing": [
         *("--set", "policy_target=odometry", "--set", "eta=0", "--set", "prev_action=none"),
