@@ -66,7 +66,7 @@ def main() -> None:
                     last = (dist, np.inf if cost is None else cost, truth)
             by_cause[d["cause"]].append((hits, *last))
     print(f"a view counts: map distance <= {args.near} m and path cost >= {args.cost}")
-    print("| cause | trials | with >= %d such views | map m | path cost | true m |" % args.views)
+    print(f"| cause | trials | with >= {args.views} such views | map m | path cost | true m |")
     print("|---|---|---|---|---|---|")
     for cause, rows in sorted(by_cause.items()):
         sel = [r for r in rows if r[0] >= args.views]
