@@ -14,6 +14,7 @@ from vaimitate.data.datamodule import WindowDataModule
 from vaimitate.learn.fit import load_system
 from vaimitate.learn.system import VARSystem
 from vaimitate.navigate.episodes import Episode, load_episodes
+from vaimitate.navigate.nav_build import make_nav_agent
 
 
 def parser() -> argparse.ArgumentParser:
@@ -69,3 +70,21 @@ def stop_run_parser(doc: str) -> argparse.ArgumentParser:
     ap.add_argument("run", type=Path, help="a nav evaluate --out folder run with nav.stop_p=1.0")
     ap.add_argument("--episodes", default="dev")
     return ap
+
+
+def runs_parser() -> argparse.ArgumentParser:
+    """``CHECKPOINT RUN... --episodes FILE...``: nav runs of one checkpoint, a file for each."""
+    ap = parser()
+    ap.add_argument("runs", nargs="+", help="evaluate --out folders of this checkpoint")
+    ap.add_argument("--episodes", nargs="+", required=True, help="each run's episode file")
+    return ap
+
+
+def run_map(ap: argparse.ArgumentParser, args: argparse.Namespace) -> tuple[np.ndarray, np.ndarray]:
+    """The metric map of the agent the first run's settings build: (F, 3) poses and (F,) parts
+    (one ``--episodes`` per run is checked first)."""
+    if len(args.episodes) != len(args.runs):
+        ap.error("give one --episodes name per run")
+    system = load_system(args.checkpoint)
+    agent = make_nav_agent(system, args.checkpoint, run_nav_config(args.runs[0]))
+    return agent.map_pose, agent.map_part

@@ -21,27 +21,18 @@ from __future__ import annotations
 import collections
 
 import numpy as np
-from common import nav_run, parser, run_nav_config
+from common import nav_run, run_map, runs_parser
 
-from vaimitate.learn.fit import load_system
 from vaimitate.navigate.map_home import goal_place
-from vaimitate.navigate.nav_build import make_nav_agent
 
 
 def main() -> None:
-    ap = parser()
-    ap.add_argument("runs", nargs="+", help="evaluate --out folders of this checkpoint")
-    ap.add_argument("--episodes", nargs="+", required=True, help="each run's episode file")
+    ap = runs_parser()
     ap.add_argument("--near", type=float, default=1.0, help="map distance counted as near (m)")
     ap.add_argument("--cost", type=float, default=50.0, help="path cost counted as long")
     ap.add_argument("--views", type=int, default=3, help="such views for a trial to count")
     args = ap.parse_args()
-    if len(args.episodes) != len(args.runs):
-        ap.error("give one --episodes name per run")
-    agent = make_nav_agent(
-        load_system(args.checkpoint), args.checkpoint, run_nav_config(args.runs[0])
-    )
-    pose, part = agent.map_pose, agent.map_part
+    pose, part = run_map(ap, args)
     by_cause: dict[str, list[tuple[int, float, float, float]]] = collections.defaultdict(list)
     control = []
     for run, episodes in zip(args.runs, args.episodes, strict=True):

@@ -20,25 +20,16 @@ from __future__ import annotations
 import collections
 
 import numpy as np
-from common import nav_run, parser, run_nav_config
+from common import nav_run, run_map, runs_parser
 
-from vaimitate.learn.fit import load_system
 from vaimitate.navigate.map_home import goal_place
-from vaimitate.navigate.nav_build import make_nav_agent
 
 
 def main() -> None:
-    ap = parser()
-    ap.add_argument("runs", nargs="+", help="evaluate --out folders of this checkpoint")
-    ap.add_argument("--episodes", nargs="+", required=True, help="each run's episode file")
+    ap = runs_parser()
     ap.add_argument("--veto", type=float, default=1.0, help="the distance counted as far")
     args = ap.parse_args()
-    if len(args.episodes) != len(args.runs):
-        ap.error("give one --episodes name per run")
-    agent = make_nav_agent(
-        load_system(args.checkpoint), args.checkpoint, run_nav_config(args.runs[0])
-    )
-    pose, part = agent.map_pose, agent.map_part
+    pose, part = run_map(ap, args)
     groups: dict[tuple[str, bool], list[float]] = collections.defaultdict(list)
     control = []
     for run, episodes in zip(args.runs, args.episodes, strict=True):
