@@ -38,7 +38,7 @@ class Region:
 BOUNDS = {
     # forward moves and turns are separate actions, so their bounds add
     "bearing": lambda d, a, c: d + max(a, c),
-    "max": lambda d, a, c: max(d, a),  # the bound until round 17: ~4x the states searched
+    "max": lambda d, a, c: max(d, a),  # until round 17: 6x the states popped, 4-5x the time
     "none": lambda d, a, c: 0.0,  # uniform cost: breadth first
 }
 """A* lower bounds on the actions left, from the forward steps to the goal's disc ``d``, the
