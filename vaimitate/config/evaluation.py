@@ -19,7 +19,9 @@ class NavConfig:
     nearest neighbours in feature space alone: the ablation)"""
     execute: str = "macro"
     """macro (the plan's recorded actions in chunks up to `replay` forward moves, turns that
-    cancel removed, re-localising between chunks only; navigate/macro_agent.py), replay (the
+    cancel removed, re-localising between chunks only; navigate/macro_agent.py), map (down a
+    geodesic field on the metric map from the views' fixes, macro where it cannot say;
+    navigate/map_agent.py, round 18), replay (the
     plan's recorded actions, `replay` at a time, re-localising at every view), closed (the
     local controller toward a waypoint, every view) or edge (the located node's next recorded
     action, every view). Chosen on dev.yaml (50 trials, seed 0): macro 15/50, replay 6/50
@@ -150,6 +152,22 @@ class NavConfig:
     """with ``arrive_confirm``: home from the mean pose of the view's best node and its
     confirming fixes, carried forward (round 11), not from the node alone (no effect without
     ``arrive_confirm``: there are no fixes)"""
+    drive_p: float = 0.5
+    """execute=map (navigate/map_drive.py; round 18): a view whose best node has P(same place)
+    at least this is a fix of the robot's map pose ..."""
+    drive_window: int = 20
+    """... and the fixes of the last this many views, carried forward by dead reckoning, vote"""
+    drive_free_m: float = 0.1
+    """... the free space is the cells within this of a frame's map position ..."""
+    drive_yield: int = 10
+    """... after a bump the graph's plan (macro) acts for this many views (0: never) ..."""
+    drive_clear_m: float = 0.15
+    """... a step nearer than this to its edge costs up to one action more (0: no margin) ...
+    """
+    drive_goal_m: float = 0.1
+    """... the drive heads for the free cells within this of the goal's place ..."""
+    drive_goal_deg: float = 30.0
+    """... facing within this of its heading (the best goal node's)"""
     replay: int = 5
     """execute=replay: recorded actions replayed before localising again; execute=macro:
     forward moves in a chunk"""

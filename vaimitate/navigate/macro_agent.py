@@ -39,7 +39,10 @@ class MacroNavAgent(NavAgent):
         self.last = -1  # the last action taken
 
     def _act(self, obs: np.ndarray) -> int:
-        u = self._unit(obs)
+        return self._act_on(self._unit(obs))
+
+    def _act_on(self, u: np.ndarray) -> int:
+        """The action at the view whose unit features are ``u``."""
         if self.homing is not None:
             return self._home_step(u)
         if self.bump:

@@ -79,9 +79,12 @@ def homing_moves(
 
 def dead_reckon(odo: np.ndarray, action: int, blocked: bool, step_m: float, turn_deg: float):
     """odo: (3,) [x, y, yaw] the agent's pose in its own frame -> (3,) after ``action`` at its
-    nominal size (a blocked move, by the bumper, moved nothing; a no-op neither)."""
+    nominal size (a blocked move, by the bumper, moved nothing, a turn included: against
+    furniture the robot's footprint can block a turn; a no-op moves nothing either)."""
     x, y, yaw = (float(v) for v in odo)
-    if action == FORWARD and not blocked:
+    if blocked:
+        return np.array([x, y, yaw])
+    if action == FORWARD:
         x, y = x + step_m * math.cos(yaw), y + step_m * math.sin(yaw)
     elif action in (LEFT, RIGHT):
         yaw += math.radians(turn_deg) * (1 if action == LEFT else -1)

@@ -30,12 +30,13 @@ from vaimitate.navigate import posegraph
 from vaimitate.navigate.filter_agent import FilterNavAgent
 from vaimitate.navigate.graph import graph_closures, graph_on
 from vaimitate.navigate.macro_agent import MacroNavAgent
+from vaimitate.navigate.map_agent import MapNavAgent
 from vaimitate.navigate.memory import save_atomic, touch
 from vaimitate.navigate.nav_agent import NavAgent
 from vaimitate.navigate.scores import SCORES
 from vaimitate.navigate.stopping import STOP_SCORES
 
-EXECUTE = ("closed", "edge", "replay", "macro")
+EXECUTE = ("closed", "edge", "replay", "macro", "map")
 LOCALISERS = ("track", "filter")
 STOP_AGAINST = ("goal", "nodes")
 STOP_WHERE = ("node", "view")
@@ -72,6 +73,7 @@ def check_nav_config(cfg: NavConfig) -> None:
         "filter_top",
         "vote",
         "goal_vote_k",
+        "drive_window",
     ):
         if getattr(cfg, key) < 1:
             raise ConfigError(f"nav.{key} must be at least 1, got {getattr(cfg, key)}")
@@ -86,6 +88,7 @@ def check_nav_config(cfg: NavConfig) -> None:
         "filter_reseed",
         "arrive_p",
         "arrive_goal_p",
+        "drive_p",
     ):
         if not 0 <= getattr(cfg, key) <= 1:
             raise ConfigError(f"nav.{key} must be a probability in [0, 1], got {getattr(cfg, key)}")
@@ -106,6 +109,9 @@ def check_nav_config(cfg: NavConfig) -> None:
         "arrive_confirm",
         "arrive_confirm_m",
         "arrive_goal_k",
+        "drive_goal_deg",
+        "drive_clear_m",
+        "drive_yield",
     )
     # `not v >= 0` also catches NaN, which `v < 0` lets through as a silent 'off'
     bad = [k for k in nonneg if not getattr(cfg, k) >= 0]
@@ -113,6 +119,9 @@ def check_nav_config(cfg: NavConfig) -> None:
         raise ConfigError(f"nav.{bad[0]} must be >= 0, got {getattr(cfg, bad[0])}")
     if not cfg.closure_cost > 0:
         raise ConfigError(f"nav.closure_cost must be positive, got {cfg.closure_cost}")
+    for key in ("drive_free_m", "drive_goal_m"):
+        if not getattr(cfg, key) > 0:
+            raise ConfigError(f"nav.{key} must be positive (metres), got {getattr(cfg, key)}")
     if cfg.arrive_tol <= 0:
         raise ConfigError(f"nav.arrive_tol must be positive (metres), got {cfg.arrive_tol}")
     if 0 < cfg.map_home_max <= cfg.map_home_min:
@@ -215,7 +224,9 @@ def make_nav_agent(system: VARSystem, checkpoint: Path, cfg: NavConfig) -> NavAg
     phi, u = node_features(system, checkpoint, folder, cat, cfg.controller == "inverse")
     scorer = SCORES[cfg.score](system, heads)
     pairs = graph_closures(scorer, u, cat, folder, cfg)
-    reads_map = cfg.map_home_max > 0 or cfg.arrive_m > 0 or cfg.map_veto_m > 0
+    reads_map = (
+        cfg.map_home_max > 0 or cfg.arrive_m > 0 or cfg.map_veto_m > 0 or cfg.execute == "map"
+    )
     if reads_map or cfg.map_check:  # the metric map, from the recorded actions and the closures
         pose, part, keep = metric_map(cat, pairs, folder)
         if cfg.map_check:
@@ -226,7 +237,8 @@ def make_nav_agent(system: VARSystem, checkpoint: Path, cfg: NavConfig) -> NavAg
     if cfg.localiser == "filter":
         agent = FilterNavAgent(system, scorer, graph, cfg, phi)
     else:
-        kind = MacroNavAgent if cfg.execute == "macro" else NavAgent
+        kinds = {"macro": MacroNavAgent, "map": MapNavAgent}
+        kind = kinds.get(cfg.execute, NavAgent)
         agent = kind(system, scorer, graph, cfg, phi)
     if reads_map:  # homing, arrival and the veto read it
         agent.map_pose, agent.map_part = pose, part
