@@ -299,6 +299,14 @@ def test_bad_nav_and_reach_settings_are_one_line(
         "nav.map_check=maybe",
         "nav.map_veto_m=-1",
         "nav.map_veto_m=nan",
+        "nav.execute=teleport",
+        "nav.drive_window=0",
+        "nav.drive_p=1.5",
+        "nav.drive_free_m=0",
+        "nav.drive_goal_m=-0.1",
+        "nav.drive_goal_deg=-5",
+        "nav.drive_clear_m=nan",
+        "nav.drive_yield=-1",
     ):
         res = runner.invoke(
             app,
@@ -359,7 +367,7 @@ def test_every_execution_mode_runs_a_trial_in_a_real_room(
     cfg = EvalConfig(max_steps=6, jitter_m=0.0, jitter_deg=0.0)
     episode = Episode("R", (0.0, 0.0, 0.0), (1.0, 0.5, 1.5))
     modes = [{"execute": e, "controller": c} for e in ("replay", "closed", "edge") for c in CONTROL]
-    for mode in [*modes, {"execute": "macro"}, {"localiser": "filter"}]:
+    for mode in [*modes, {"execute": "macro"}, {"execute": "map"}, {"localiser": "filter"}]:
         agent = make_nav_agent(system, tiny_checkpoints["ours"], NavConfig(**mode, stop_p=1.0))
         t = run_trial(world, agent, episode, 0, 0, cfg)
         # it never stops (stop_p 1), so it acts max_steps times, and logs every view
