@@ -35,7 +35,7 @@ def printed_json(out: str) -> dict[str, Any]:
 
 
 def test_every_bench_script_has_a_smoke_test() -> None:
-    tested = {"bench_collect", "bench_fit", "bench_nav", "bench_planner"}
+    tested = {"bench_collect", "bench_fit", "bench_nav", "bench_planner", "bench_drive"}
     assert {p.stem for p in BENCH.glob("*.py")} == tested
 
 
@@ -91,6 +91,18 @@ def test_bench_nav_runs(
     assert res["ratio_build_vs_bare"] > 0 and "per view: ratio nav/bare" in out
     assert res["map_s"] >= 0 and "metric map:" in out
     assert res["map_cached_s"] >= 0 and res["agent_build_cached_s"] > 0
+
+
+@pytest.mark.slow
+def test_bench_drive_runs(
+    tiny_dataset: Path, tiny_checkpoints: dict[str, Path], capsys: pytest.CaptureFixture[str]
+) -> None:
+    args = ["--checkpoint", str(tiny_checkpoints["ours"]), "--data", str(tiny_dataset)]
+    res = script("bench_drive").main([*args, "--trials", "2", "--views", "5"])
+    out = capsys.readouterr().out
+    assert res == printed_json(out) and res["lattice_states"] > 0
+    assert res["reset_s"] > 0 and res["bare_reset_s"] > 0 and res["ms_per_view"] > 0
+    assert "per view: ratio map/macro" in out
 
 
 def test_bad_precision_is_one_line(tiny_dataset: Path, tmp_path: Path) -> None:

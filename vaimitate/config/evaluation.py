@@ -17,11 +17,14 @@ class NavConfig:
     closures: str = "verified"
     """loop closures: verified (scored, checked over aligned neighbours) or mutual (mutual
     nearest neighbours in feature space alone: the ablation)"""
-    execute: str = "macro"
-    """macro (the plan's recorded actions in chunks up to `replay` forward moves, turns that
-    cancel removed, re-localising between chunks only; navigate/macro_agent.py), map (down a
-    geodesic field on the metric map from the views' fixes, macro where it cannot say;
-    navigate/map_agent.py, round 18), replay (the
+    execute: str = "map"
+    """map, the default since round 18 (down the lattice of the exploration's free cells on the
+    metric map, from the views' fixes; macro where it cannot say; navigate/map_agent.py). Its
+    registered test, every tuning trial but dev seed 0 (460), paired with round 16's default:
+    374 -> 398 successes (49 saved, 25 spoiled), mean steps of successes 61.7 -> 48.5
+    (docs/nav-study.md). macro (the plan's recorded actions in chunks up to `replay` forward
+    moves, turns that cancel removed, re-localising between chunks only;
+    navigate/macro_agent.py), the default before it; replay (the
     plan's recorded actions, `replay` at a time, re-localising at every view), closed (the
     local controller toward a waypoint, every view) or edge (the located node's next recorded
     action, every view). Chosen on dev.yaml (50 trials, seed 0): macro 15/50, replay 6/50
