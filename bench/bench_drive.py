@@ -8,7 +8,8 @@ Per trial (``reset``): ours builds the free cells, the lattice and its values to
 (map_drive.py); the bare path is the macro agent's reset (the goal's nodes and the graph's
 costs to them), which the map agent also pays. Per view (``act``): both on the same recorded
 views of the dataset, homing cleared after a stop so that every view is a full one. Rendering
-is left out of both. Prints the ratios.
+is left out of both, both are warmed first, and each is timed twice in the order ABBA. Prints
+the ratios.
 """
 
 from __future__ import annotations
@@ -60,8 +61,12 @@ def main(argv: list[str] | None = None) -> dict:
     rng = np.random.default_rng(0)
     goals = frames[rng.integers(len(frames), size=args.trials)]
     views = frames[rng.integers(len(frames), size=args.views)]
-    bare_reset, bare_view = _timed(macro, goals, views)
-    ours_reset, ours_view = _timed(drive, goals, views)
+    _timed(macro, goals[:1], views[:5]), _timed(drive, goals[:1], views[:5])  # warm both
+    runs = {id(macro): [], id(drive): []}
+    for agent in (macro, drive, drive, macro):  # ABBA: a drift in the machine's speed cancels
+        runs[id(agent)].append(_timed(agent, goals, views))
+    bare_reset, bare_view = np.mean(runs[id(macro)], axis=0)
+    ours_reset, ours_view = np.mean(runs[id(drive)], axis=0)
     res = {
         "frames": len(frames),
         "lattice_states": int(drive.lattice.moves.shape[0]),
@@ -71,7 +76,7 @@ def main(argv: list[str] | None = None) -> dict:
         "ms_per_view": round(1000 * ours_view, 2),
         "bare_ms_per_view": round(1000 * bare_view, 2),
         "ratio_view_vs_bare": round(ours_view / max(bare_view, 1e-9), 3),
-        "drove_views": drive.drove,
+        "drove_views_last_run": drive.drove,
     }
     print(json.dumps(res, indent=1))
     print(f"per trial: ratio map/macro {res['ratio_reset_vs_bare']}")

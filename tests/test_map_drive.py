@@ -111,3 +111,41 @@ def test_the_fixes_vote_out_a_look_alike_and_follow_the_moves() -> None:
     est = fixes.estimate(6, odo)  # one step north, then a right turn, on the map
     assert np.allclose(est, [1.0, 2.1, math.pi / 2 - math.radians(TURN)], atol=1e-9)
     assert fixes.estimate(16, odo) is None  # every fix older than the window
+
+
+def test_the_drive_reaches_a_goal_round_the_furniture_of_a_real_room(world) -> None:
+    """The lattice on the free positions of the real room (a 0.1 m grid of poses where the
+    robot fits, as an exploration would visit), driven with the robot's own pose: it ends
+    inside the goal region with few bumps, in at most 1.5 times the planner's fewest actions
+    (sim/planner.py, the room's collisions: the control on the length). The graph's plan, for
+    comparison, took 2.1 times the fewest on the tuning files (docs/nav-study.md, round 18)."""
+    from vaimitate.sim.planner import Region, shortest_path
+
+    hx, hy = world.room.half
+    grid = np.mgrid[-hx:hx:0.1, -hy:hy:0.1].reshape(2, -1).T
+    free = np.array([p for p in grid if world.is_free(p[0], p[1], 0.0)])
+    lat = Lattice(FreeSpace(free, radius=0.1), STEP, TURN, clear_m=0.15)  # the defaults
+    start, goal = (2.37, -0.66, math.radians(47.5)), (2.61, -2.49, math.radians(-104.7))
+    values = lat.values(np.array(goal), 0.1, 30.0)
+    world.robot.set_pose(*start)
+    steps, bumps = 0, 0
+    while steps < 120:
+        a = lat.action(values, np.array(world.pose))
+        if a is None:
+            break
+        if world.step(a):
+            bumps += 1
+            lat.block(np.array(world.pose))
+            values = lat.values(np.array(goal), 0.1, 30.0)
+        steps += 1
+    x, y, yaw = world.pose
+    assert math.hypot(x - goal[0], y - goal[1]) <= 0.5, world.pose
+    assert abs(math.degrees(math.remainder(yaw - goal[2], 2 * math.pi))) <= 45
+    # the planner into the drive's own goal (0.1 m, 30 degrees): 34 actions; the drive took 48
+    # with 2 bumps when this test was written (its free cells were checked at one heading)
+    fewest = shortest_path(world, start, Region(*goal, 0.1, 30.0))
+    assert fewest is not None and steps <= 1.5 * len(fewest) and bumps <= 3, (
+        steps,
+        len(fewest),
+        bumps,
+    )

@@ -56,7 +56,10 @@ def test_the_agent_homes_on_the_map_before_it_stops(
     view = to_model_view(world.render()[None])[0]
     off, on = (
         make_nav_agent(
-            system, tiny_checkpoints["ours"], NavConfig(map_home_max=m, arrive_m=a, map_veto_m=v)
+            system,
+            tiny_checkpoints["ours"],
+            # the macro agent: the drive (execute=map, the default) reads the map as well
+            NavConfig(execute="macro", map_home_max=m, arrive_m=a, map_veto_m=v),
         )
         for m, a, v in ((0.0, 0.0, 0.0), (1.0, 0.5, 1.0))
     )
@@ -229,7 +232,7 @@ def test_the_map_vetoes_a_stop_it_puts_far_from_the_goal(
     system = load_system(tiny_checkpoints["ours"])
     world.robot.set_pose(0.0, 0.0, 0.0)
     view = to_model_view(world.render()[None])[0]
-    base = dict(map_home_max=0.0, arrive_m=0.0, stop_p=0.0, stop_hops=1e9)
+    base = dict(execute="macro", map_home_max=0.0, arrive_m=0.0, stop_p=0.0, stop_hops=1e9)
     veto = make_nav_agent(system, tiny_checkpoints["ours"], NavConfig(**base, map_veto_m=1.0))
     off = make_nav_agent(system, tiny_checkpoints["ours"], NavConfig(**base, map_veto_m=0.0))
     assert veto.map_pose is not None and off.map_pose is None  # the veto needs the map
