@@ -118,6 +118,7 @@ def plan_home(
     turn_deg: float,
     arriving: bool = False,
     start: np.ndarray | None = None,
+    at: np.ndarray | None = None,
 ) -> list[int] | None:
     """pose: (F, 3) the map, part: (F,) its connected sets, node: the view's best node -> the
     moves home (``homing_moves``; [] when there already: STOP), or None: no homing here.
@@ -130,17 +131,19 @@ def plan_home(
     goal's place within ``arrive_m`` on the node's part; there the goal's place is that of its
     best ``arrive_goal_k`` nodes (0: all) and the homing stops within ``arrive_tol`` (round 12).
     ``start``: (3,) where the homing starts on the map (``arrive_fuse``), the node's pose when
-    None; the tests above use the node's."""
+    None; ``at``: (3,) the pose the distance tests above use, the node's when None
+    (``drive_home``: both are the drive's map pose)."""
     if (arriving and cfg.arrive_m <= 0) or part[node] != part[goal_nodes[0]]:
         return None
     k = cfg.arrive_goal_k if arriving else 0
     goal = goal_place(pose, part, goal_nodes[:k] if k > 0 else goal_nodes)
-    dist = float(np.hypot(*(goal[:2] - pose[node, :2])))
+    at = pose[node] if at is None else at
+    dist = float(np.hypot(*(goal[:2] - at[:2])))
     start = pose[node] if start is None else start
     if arriving:
         near = dist <= cfg.arrive_m
         return homing_moves(start, goal, step_m, turn_deg, cfg.arrive_tol) if near else None
     if cfg.map_home_turn and dist <= cfg.map_home_min:  # inside already: face the goal's way
-        return homing_moves(pose[node], goal, step_m, turn_deg, math.inf)
+        return homing_moves(at, goal, step_m, turn_deg, math.inf)
     near = cfg.map_home_min < dist < cfg.map_home_max
     return homing_moves(start, goal, step_m, turn_deg, cfg.map_home_tol) if near else None
