@@ -260,3 +260,31 @@ def test_the_map_vetoes_a_stop_it_puts_far_from_the_goal(
     at(veto, 1.5)
     veto._log([])  # the view's trace entry marks the veto (the diagnosis counts them)
     assert veto.trace[-1].get("veto") is True and "event" not in veto.trace[-1]
+
+
+def test_drive_home_homes_from_the_drives_map_pose(
+    world: World, tiny_checkpoints: dict[str, Path]
+) -> None:
+    """nav.drive_home: arrival's distance test and its homing use the drive's map pose (the
+    vote of its fixes), not the view's best node; off, the node's, as before."""
+    system = load_system(tiny_checkpoints["ours"])
+    world.robot.set_pose(0.0, 0.0, 0.0)
+    view = to_model_view(world.render()[None])[0]
+    for home in (False, True):
+        cfg = NavConfig(execute="map", drive_home=home, arrive_m=0.5, arrive_tol=0.15)
+        agent = make_nav_agent(system, tiny_checkpoints["ours"], cfg)
+        agent.reset(view, np.random.default_rng(0))
+        goal = goal_place(agent.map_pose, agent.map_part, agent.goal_nodes)
+        node = int(agent.goal_nodes[0])
+        # the drive's pose 0.4 m behind the goal's place, facing it: 3 steps home from there
+        agent.est = goal - 0.4 * np.array([math.cos(goal[2]), math.sin(goal[2]), 0.0])
+        moves = agent._plan(node, arriving=True)
+        from_node = plan_home(
+            agent.map_pose, agent.map_part, node, agent.goal_nodes, cfg, 0.1, 15.0, True
+        )
+        if home:
+            assert moves == [FORWARD] * 3, moves
+        else:
+            assert moves == from_node
+        agent.est = goal + np.array([0.8, 0.0, 0.0])  # the drive's pose beyond arrive_m
+        assert (agent._plan(node, arriving=True) is None) == home
