@@ -162,9 +162,11 @@ class NavConfig:
     """... and the fixes of the last this many views, carried forward by dead reckoning, vote"""
     drive_free_m: float = 0.1
     """... the free space is the cells within this of a frame's map position ..."""
-    drive_home: bool = False
+    drive_home: bool = True
     """... homing, where the stop fires and on arrival, starts from the drive's map pose (and
-    its distance tests use it), not from the view's best node (round 19) ..."""
+    its distance tests use it), not from the view's best node (round 19; false: the node's, as
+    round 18). Registered test, all 510 tuning trials against round 18's default: 446 -> 454
+    (13 saved, 5 spoiled; docs/nav-study.md) ..."""
     drive_yield: int = 10
     """... after a bump the graph's plan (macro) acts for this many views (0: never) ..."""
     drive_clear_m: float = 0.15
