@@ -19,7 +19,7 @@ import numpy as np
 from vaimitate.navigate.macro_agent import MacroNavAgent
 from vaimitate.navigate.macros import FORWARD
 from vaimitate.navigate.map_drive import FreeSpace, Lattice, MapFixes
-from vaimitate.navigate.map_home import goal_place, plan_home
+from vaimitate.navigate.map_home import Maybe, Moves, goal_place
 
 
 class MapNavAgent(MacroNavAgent):
@@ -62,24 +62,13 @@ class MapNavAgent(MacroNavAgent):
             return super()._act_on(u)
         return self._drive_view(u, node, action)
 
-    def _plan(self, node: int, arriving: bool, start: np.ndarray | None = None) -> list[int] | None:
+    def _plan(self, node: int, arriving: bool, start: Maybe = None, at: Maybe = None) -> Moves:
         """Homing (stopping.py), from the drive's map pose with ``drive_home`` where it has one:
         the vote of 20 views' fixes is nearer the robot than the view's best node alone (dev,
         seed 0: a median 0.09-0.14 m against 0.14-0.21 m; scripts/probes/drive_pose.py)."""
-        if not self.cfg.drive_home or self.est is None or self.map_part[node] != self.part:
-            return super()._plan(node, arriving, start)
-        return plan_home(
-            self.map_pose,
-            self.map_part,
-            node,
-            self.goal_nodes,
-            self.cfg,
-            self.step_m,
-            self.turn_deg,
-            arriving,
-            start=self.est,
-            at=self.est,
-        )
+        if self.cfg.drive_home and self.est is not None and self.map_part[node] == self.part:
+            start, at = self.est, self.est
+        return super()._plan(node, arriving, start, at)
 
     def _values(self) -> np.ndarray:
         cfg = self.cfg

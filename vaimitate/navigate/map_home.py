@@ -35,6 +35,11 @@ from vaimitate.config import NavConfig
 from vaimitate.learn.odometry import FORWARD, LEFT, RIGHT
 from vaimitate.sim.robot import wrap
 
+Maybe = np.ndarray | None
+"""a (3,) map pose, or None for the default"""
+Moves = list[int] | None
+"""homing's moves, or None: no homing"""
+
 MOST_MOVES = 40
 """moves a homing may take (its turns included)"""
 
