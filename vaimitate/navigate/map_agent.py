@@ -65,7 +65,7 @@ class MapNavAgent(MacroNavAgent):
     def _plan(self, node: int, arriving: bool, start: Maybe = None, at: Maybe = None) -> Moves:
         """Homing (stopping.py), from the drive's map pose with ``drive_home`` where it has one:
         the vote of 20 views' fixes is nearer the robot than the view's best node alone (dev,
-        seed 0: a median 0.09-0.14 m against 0.14-0.21 m; scripts/probes/drive_pose.py)."""
+        seed 0: a median 0.125 m against 0.165 m; scripts/probes/drive_pose.py)."""
         if self.cfg.drive_home and self.est is not None and self.map_part[node] == self.part:
             start, at = self.est, self.est
         return super()._plan(node, arriving, start, at)
