@@ -13,14 +13,13 @@ beat (it votes over ``drive_window`` of them).
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import math
 import sys
 from pathlib import Path
 
 import numpy as np
 
-from vaimitate.config import EvalConfig, NavConfig
+from vaimitate.config import ConfigError, EvalConfig, NavConfig, load
 from vaimitate.data.frames import load_catalog
 from vaimitate.learn.fit import load_system
 from vaimitate.navigate.episodes import load_episodes
@@ -41,12 +40,11 @@ def main() -> None:
     ap.add_argument("--set", nargs="*", default=[], help="nav.KEY=V overrides")
     ap.add_argument("--only", nargs="*", default=[], help="these episodes only, view by view")
     args = ap.parse_args()
-    over = {}
-    for kv in args.set:
-        k, v = kv.removeprefix("nav.").split("=")
-        kind = type(getattr(NavConfig, k))
-        over[k] = kind(v) if kind is not bool else v.lower() == "true"
-    cfg = dataclasses.replace(NavConfig(execute="map"), **over)
+    # the CLI's parser and checks (a bad key or value is a one-line ConfigError)
+    try:
+        cfg = load(NavConfig, overrides=["execute=map", *(k.removeprefix("nav.") for k in args.set)])
+    except ConfigError as e:
+        ap.error(str(e))
     system = load_system(args.checkpoint)
     agent = make_nav_agent(system, args.checkpoint, cfg)
     pose, part = agent.map_pose, agent.map_part

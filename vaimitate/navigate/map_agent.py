@@ -19,7 +19,7 @@ import numpy as np
 from vaimitate.navigate.macro_agent import MacroNavAgent
 from vaimitate.navigate.macros import FORWARD
 from vaimitate.navigate.map_drive import FreeSpace, Lattice, MapFixes
-from vaimitate.navigate.map_home import Maybe, Moves, goal_place
+from vaimitate.navigate.map_home import Moves, OptPose, goal_place
 
 
 class MapNavAgent(MacroNavAgent):
@@ -31,7 +31,7 @@ class MapNavAgent(MacroNavAgent):
         self.drive = MapFixes(cfg.drive_window)
         self.lattice: Lattice | None = None
         self.est: np.ndarray | None = None
-        self.drove = 0  # views the drive acted at, this trial (for the trace's summary)
+        self.drove = 0  # views the drive acted at, this trial (the probe and the bench read it)
         self.driving = False  # the drive chose the last action
         self.macro_until = 0  # the macro agent acts until this view (after a bump)
         if pose is None or part is None:
@@ -62,7 +62,7 @@ class MapNavAgent(MacroNavAgent):
             return super()._act_on(u)
         return self._drive_view(u, node, action)
 
-    def _plan(self, node: int, arriving: bool, start: Maybe = None, at: Maybe = None) -> Moves:
+    def _plan(self, node: int, arriving: bool, start: OptPose = None, at: OptPose = None) -> Moves:
         """Homing (stopping.py), from the drive's map pose with ``drive_home`` where it has one:
         the vote of 20 views' fixes is nearer the robot than the view's best node alone (dev,
         seed 0: a median 0.125 m against 0.165 m; scripts/probes/drive_pose.py)."""

@@ -13,8 +13,8 @@ Where the robot is on the map comes from its own moves and its views (``MapFixes
 view whose best node is sure enough is a fix, and the fixes of the last ``drive_window`` views,
 carried forward by dead reckoning (map_home.py ``carry``), vote (their median, then the mean
 of those near it). A look-alike is one outlier among them. The agent's stop, arrival and
-homing are as before; where there is no fix yet, or the field has no way on, the agent runs the
-graph's plan (macro_agent.py).
+homing are as before; where there is no fix yet, or the lattice has no way on, the agent runs
+the graph's plan (macro_agent.py).
 """
 
 from __future__ import annotations
@@ -28,6 +28,7 @@ from scipy.sparse.csgraph import dijkstra
 
 from vaimitate.navigate.macros import FORWARD, LEFT, RIGHT
 from vaimitate.navigate.map_home import carry
+from vaimitate.sim.robot import wrap
 
 CELL_M = 0.05
 """the free-space grid's cell (half a forward step)"""
@@ -114,21 +115,25 @@ class Lattice:
             ]
         )
         cost = np.ones(len(src))
+        forward = 2 * len(cells) * n  # the forward moves follow the turns in src and dst
         if self.clear_m > 0:
             edge = ndimage.distance_transform_edt(free) * self.space.cell  # (H, W) metres
             clear = edge[tuple(cells.T)]  # (C,)
-            ahead = dst[2 * len(cells) * n :] // n
-            cost[2 * len(cells) * n :] += np.clip(1 - clear[ahead] / self.clear_m, 0, 1)
+            cost[forward:] += np.clip(1 - clear[dst[forward:] // n] / self.clear_m, 0, 1)
         size = len(cells) * n
         self.moves = csr_matrix((cost, (src, dst)), shape=(size, size))
+        self.reverse = self.moves.T.tocsr()  # what ``values`` searches, once per build
 
     def state(self, est: np.ndarray) -> int | None:
         """(3,) a map pose -> its state, None off the free cells."""
         ij = self.space.index(est[:2])
         if not self.space.inside(ij):
             return None
-        h = int(round(est[2] / self.turn)) % self.turns
-        return int(self.cid[ij[0], ij[1]]) * self.turns + h
+        return int(self.cid[ij[0], ij[1]]) * self.turns + self._heading(est[2])
+
+    def _heading(self, yaw: float) -> int:
+        """A heading in radians -> the nearest of the lattice's headings."""
+        return int(round(yaw / self.turn)) % self.turns
 
     def block(self, est: np.ndarray) -> None:
         """A forward move from ``est`` (3,) was blocked: the cell it would have entered is not
@@ -136,8 +141,7 @@ class Lattice:
         centre and may end in another cell); the moves are rebuilt."""
         at = self.space.index(est[:2])
         if self.space.inside(at):
-            h = int(round(est[2] / self.turn)) % self.turns
-            self.no_forward.add((int(at[0]), int(at[1]), h))
+            self.no_forward.add((int(at[0]), int(at[1]), self._heading(est[2])))
         ij = self.space.index(est[:2] + self.step * unit(est[2]))
         if self.space.inside(ij) and ij.tolist() != at.tolist():
             self.space.free[ij[0], ij[1]] = False
@@ -154,12 +158,12 @@ class Lattice:
         near = np.flatnonzero(dist <= tol)
         if len(near) == 0:
             near = np.array([int(np.argmin(dist))])
-        off = np.abs(np.angle(np.exp(1j * (np.arange(self.turns) * self.turn - goal[2]))))
+        off = np.abs(wrap(np.arange(self.turns) * self.turn - goal[2]))
         heads = np.flatnonzero(off <= math.radians(tol_deg) + 1e-9)
         if len(heads) == 0:
             heads = np.array([int(np.argmin(off))])
         start = (near[:, None] * self.turns + heads).ravel()
-        to_goal = dijkstra(self.moves.T.tocsr(), indices=start, min_only=True)
+        to_goal = dijkstra(self.reverse, indices=start, min_only=True)
         return to_goal.reshape(len(cells), self.turns)
 
     def action(self, values: np.ndarray, est: np.ndarray) -> int | None:
@@ -190,10 +194,11 @@ class MapFixes:
 
     def estimate(self, view: int, odo: np.ndarray) -> np.ndarray | None:
         """(3,) the map pose now, None without a fix in the last ``window`` views."""
-        recent = [f for f in self.fixes if f[0] > view - self.window]
-        if not recent:
+        # views only move on: a fix out of the window now is out of it for good
+        self.fixes = [f for f in self.fixes if f[0] > view - self.window]
+        if not self.fixes:
             return None
-        at = np.array([carry(pose, then, odo) for _, then, pose in recent])
+        at = np.array([carry(pose, then, odo) for _, then, pose in self.fixes])
         mid = np.median(at[:, :2], axis=0)
         keep = np.hypot(*(at[:, :2] - mid).T) <= INLIER_M
         at = at[keep] if keep.any() else at

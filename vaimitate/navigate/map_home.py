@@ -35,8 +35,8 @@ from vaimitate.config import NavConfig
 from vaimitate.learn.odometry import FORWARD, LEFT, RIGHT
 from vaimitate.sim.robot import wrap
 
-Maybe = np.ndarray | None
-"""a (3,) map pose, or None for the default"""
+OptPose = np.ndarray | None
+"""a (3,) map pose, or None: the view's best node's"""
 Moves = list[int] | None
 """homing's moves, or None: no homing"""
 

@@ -31,7 +31,7 @@ import numpy as np
 
 from vaimitate.learn.odometry import FORWARD
 from vaimitate.navigate.agents import STOP
-from vaimitate.navigate.map_home import Maybe, Moves, carry, goal_place, mean_pose, plan_home
+from vaimitate.navigate.map_home import Moves, OptPose, carry, goal_place, mean_pose, plan_home
 
 STOP_SCORES = ("near", "reach")
 """nav.stop_score -> the index in ``goal_p``"""
@@ -116,7 +116,7 @@ class Stopping:
                     found.append(at)
         return found or None
 
-    def _plan(self, node: int, arriving: bool, start: Maybe = None, at: Maybe = None) -> Moves:
+    def _plan(self, node: int, arriving: bool, start: OptPose = None, at: OptPose = None) -> Moves:
         return plan_home(
             self.map_pose,
             self.map_part,
