@@ -41,8 +41,9 @@ def main() -> None:
     ap.add_argument("--only", nargs="*", default=[], help="these episodes only, view by view")
     args = ap.parse_args()
     # the CLI's parser and checks (a bad key or value is a one-line ConfigError)
+    keys = ["execute=map", *(k.removeprefix("nav.") for k in args.set)]
     try:
-        cfg = load(NavConfig, overrides=["execute=map", *(k.removeprefix("nav.") for k in args.set)])
+        cfg = load(NavConfig, overrides=keys)
     except ConfigError as e:
         ap.error(str(e))
     system = load_system(args.checkpoint)
