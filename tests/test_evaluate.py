@@ -325,7 +325,34 @@ def test_cli_evaluate_bad_input(tiny_checkpoints: dict[str, Path], tmp_path: Pat
     assert code == 2 and "unknown after_bump 'turn' (valid: keep, forget-prev, reset)" in text
     code, text = run("--checkpoint", ours, "--set", "lstm_reset=-3")
     assert code == 2 and "lstm_reset must be 0 (never)" in text
+    code, text = run("--checkpoint", ours, "--set", "motion=wheels")
+    assert code == 2 and "unknown motion 'wheels'" in text
     assert all("Traceback" not in t for t in (text,))
+
+
+def test_test_motion_changes_the_body_not_the_frames(world: World) -> None:
+    """``motion=dynamic`` at test: the same actions move the wheeled body a little off the
+    nominal moves (the unmodelled error the robustness row measures), the frames at a pose are
+    the checkpoint's, and "" leaves the environment as it was."""
+    from vaimitate.navigate.evaluate import with_motion
+    from vaimitate.sim.world import describe_env, world_from_description
+
+    env = describe_env(world.env)
+    assert with_motion(env, "") is env
+    start = (-1.5, -0.5, 0.3)
+    assert world.is_free(*start)
+    actions = [0, 0, 0, 2, 2, 0, 0, 1, 0, 0]
+    ends = []
+    for motion in ("kinematic", "dynamic"):
+        with world_from_description(with_motion(env, motion)) as w:
+            assert w.robot.motion == motion
+            w.robot.set_pose(*start)
+            assert not any(w.step(a) for a in actions)
+            ends.append(np.asarray(w.pose))
+            frame = w.camera.render(*start)
+        assert np.array_equal(frame, world.camera.render(*start))
+    off = math.hypot(*(ends[1][:2] - ends[0][:2]))
+    assert 0.002 < off < 0.1, off  # a few per cent of the 0.7 m driven, not a different path
 
 
 def test_start_jitter_is_small_and_seeded(world: World, episodes: list[Episode]) -> None:

@@ -236,6 +236,11 @@ class EvalConfig:
     stop_threshold: float | None = None
     """stop threshold for every agent (a unit distance in (0, 2]); None keeps each checkpoint's
     calibrated one (for threshold sweeps: ``--set stop_threshold=0.7``)"""
+    motion: str = ""
+    """the test world's motion: "" (the checkpoint's: kinematic, each move exact) or one of
+    ``sim.robot.MOTIONS``; ``dynamic`` drives the wheels at 240 Hz, so a forward step comes out
+    about 2.7 % long and a turn about 1 degree off while the exploration's data and the agents'
+    dead reckoning assume the nominal moves (a robustness test: unmodelled motion error)"""
     seed: int = 0
     """base seed; trial k of episode e uses (seed, e, k)"""
     nav: NavConfig = field(default_factory=NavConfig)

@@ -45,6 +45,7 @@ from vaimitate.navigate.trials import (
 )
 from vaimitate.sim.camera import to_model_view
 from vaimitate.sim.planner import shortest_path
+from vaimitate.sim.robot import MOTIONS
 from vaimitate.sim.world import World, describe_env, world_from_description
 
 AGENT_NAMES = ("random", "inverse", "zsi", "ours", "nav")
@@ -79,6 +80,7 @@ def build_agents(
     for a in agents:
         if a not in AGENT_NAMES:
             raise ValueError(f"unknown agent '{a}' (valid: {', '.join(AGENT_NAMES)})")
+    check_motion(cfg.motion)  # before the checkpoints load and the graphs build
     systems = [load_system(p) for p in checkpoints]
     if cfg.stop_threshold is not None:
         override_threshold(systems, cfg.stop_threshold)
@@ -108,6 +110,21 @@ def build_agents(
         if names.count(a.name) > 1:
             a.name = f"{a.name}#{names[: i + 1].count(a.name)}"
     return out, systems
+
+
+def check_motion(motion: str) -> None:
+    """A one-line error for a test motion the robot does not have."""
+    if motion and motion not in MOTIONS:
+        raise ConfigError(f"unknown motion '{motion}' (valid: '', {', '.join(MOTIONS)})")
+
+
+def with_motion(env: dict[str, Any], motion: str) -> dict[str, Any]:
+    """The checkpoints' environment with the test's ``motion`` ("" keeps theirs): only the
+    body's dynamics change, so every frame at a given pose is the same."""
+    check_motion(motion)
+    if not motion:
+        return env
+    return {**env, "config": {**env["config"], "motion": motion}}
 
 
 def check_environment(systems: list[VARSystem], room: str) -> dict[str, Any]:
@@ -140,7 +157,7 @@ def evaluate(
     trials.json (each trial with its ``diagnosis``), summary.json, figures."""
     room, raw = load_episodes(cfg.episodes)
     cfg = file_checks(cfg)  # e.g. near.yaml: 5-15 actions, goal may be in view
-    env = check_environment(systems, room)
+    env = with_motion(check_environment(systems, room), cfg.motion)
     out.mkdir(parents=True, exist_ok=True)
     start_time = time.perf_counter()
     truths = graph_truths(agents)  # recorded poses of graph agents' memories: the report's only
