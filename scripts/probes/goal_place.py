@@ -5,7 +5,11 @@
     .venv/bin/python scripts/probes/goal_place.py runs/px-ours-s0/checkpoints/last.ckpt \
         --n 300 --seed 1 --at-frames --map-check false --max-closures 50000  # positive control
 
-(round 15 ran it on round 14's graph, as above: 50,000 closures, no map check).
+(round 15 ran it on round 14's graph, as above: 50,000 closures, no map check). Round 20 added
+the ``mode of best k`` rules and ran it on round 19's graph (the defaults):
+
+    .venv/bin/python scripts/probes/goal_place.py runs/px-ours-s0/checkpoints/last.ckpt \
+        --n 300 --seed 0 > results/probes/goal-place-modes-s0.txt
 
 The agent's homing and arrival (navigate/map_home.py) drive to the goal's *place* on the metric
 map: today the median position of its goal nodes (those on the best node's part of the map).
@@ -19,7 +23,9 @@ no agent reads a pose), and the place's distance to the goal position is the err
 Rules (all read only the map and the nodes' order, best first):
 - ``median of all`` (today), ``best k`` (k = 1, 2, 3: round 12's ``arrive_goal_k``);
 - ``near the best, r``: the median of the nodes the map puts within r metres of the best one;
-- ``medoid``: the node with the least summed map distance to the others.
+- ``medoid``: the node with the least summed map distance to the others;
+- ``mode of best k, h`` (round 20): the densest point of the best k of the 64 candidates,
+  weighted by their goal scores (a vote, as the drive's over its fixes).
 
 Positive control (``--at-frames``): goals at recorded frames' poses, whose nodes are the frame
 itself and its twins, so every rule should be within the map's own error (median 0.06 m). The
@@ -36,7 +42,7 @@ import numpy as np
 from vaimitate.config import NavConfig
 from vaimitate.data.frames import load_catalog
 from vaimitate.learn.fit import load_system
-from vaimitate.navigate.goal import attach_goal
+from vaimitate.navigate.goal import attach_goal, goal_scores
 from vaimitate.navigate.nav_build import data_folder, make_nav_agent
 from vaimitate.sim.world import world_from_description
 
@@ -63,6 +69,26 @@ def rules(pose: np.ndarray, nodes: np.ndarray) -> dict[str, np.ndarray]:
     for r in (0.2, 0.3, 0.5):
         out[f"near the best, r={r}"] = np.median(xy[d[0] <= r], 0)
     out["medoid"] = xy[int(np.argmin(d.sum(1)))]
+    return out
+
+
+def mode_rules(
+    pose: np.ndarray, part: np.ndarray, found: np.ndarray, score: np.ndarray
+) -> dict[str, np.ndarray]:
+    """found, score: (K,) the goal's candidates and scores, best first -> (2,) places: the
+    densest point of the best ``k`` candidates on the best one's part, each weighted by its
+    score under a Gaussian of ``h`` metres, and the weighted mean of those within ``h`` of it
+    (a vote of many candidates, as the drive votes over its fixes)."""
+    on = part[found] == part[found[0]]
+    out = {}
+    for k in (5, 16, 64):
+        f, w = found[on][:k], score[on][:k].astype(np.float64)
+        xy = pose[f, :2]
+        d = np.hypot(*(xy[:, None] - xy[None]).transpose(2, 0, 1))
+        for h in (0.15, 0.3):
+            win = int(np.argmax(np.exp(-0.5 * (d / h) ** 2) @ w))
+            near = d[win] <= h
+            out[f"mode of best {k}, h={h}"] = (w[near] @ xy[near]) / w[near].sum()
     return out
 
 
@@ -100,7 +126,9 @@ def main() -> None:
                 skipped += 1
                 continue
             r, me, mt = fits[part[nodes[0]]]
-            for name, xy in rules(pose, nodes).items():
+            found, score = goal_scores(sc, u, graph, ug, cfg)
+            places = {**rules(pose, nodes), **mode_rules(pose, part, found, score)}
+            for name, xy in places.items():
                 world_xy = r @ (xy - me) + mt
                 errors.setdefault(name, []).append(float(np.hypot(*(world_xy - goal[:2]))))
     kind = "exploration frames' poses (positive control)" if args.at_frames else "random poses"
