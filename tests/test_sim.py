@@ -128,6 +128,27 @@ def test_dynamic_mode_drives_the_wheels() -> None:
         assert w.pose[2] - yaw == pytest.approx(math.radians(15), abs=math.radians(5))
 
 
+def test_dynamic_mode_blocks_what_kinematic_blocks() -> None:
+    """The wheeled body hits what the kinematic one does: a point within pybullet's contact
+    margin is not a hit. Counting those once left the robot stuck beside a box, where every
+    move and both turns were "blocked" (the pose below, from an evaluation)."""
+    beside_a_box = (-2.388, -0.027, 3.038)
+    rng = np.random.default_rng(1)
+    with World(EnvConfig()) as kin, World(EnvConfig(motion="dynamic")) as dyn:
+        for a in (1, 2):
+            dyn.robot.set_pose(*beside_a_box)
+            assert dyn.step(a) is False
+        agree = total = 0
+        for _ in range(60):
+            pose = kin.random_free_pose(rng)
+            for a in range(3):
+                kin.robot.set_pose(*pose)
+                dyn.robot.set_pose(*pose)
+                agree += kin.step(a) == dyn.step(a)
+                total += 1
+        assert agree >= total - 2, (agree, total)
+
+
 def test_pybullet_banner_is_silenced_on_import_and_connect() -> None:
     # pybullet prints its build time to C stderr; users should see our output only.
     code = (

@@ -239,8 +239,9 @@ class EvalConfig:
     motion: str = ""
     """the test world's motion: "" (the checkpoint's: kinematic, each move exact) or one of
     ``sim.robot.MOTIONS``; ``dynamic`` drives the wheels at 240 Hz, so a forward step comes out
-    about 2.7 % long and a turn about 1 degree off while the exploration's data and the agents'
-    dead reckoning assume the nominal moves (a robustness test: unmodelled motion error)"""
+    about 2.7 % long and a 15-degree turn 13.7 (std 1.0) while the exploration's data and the
+    agents' dead reckoning assume the nominal moves (a robustness test: unmodelled motion
+    error)"""
     seed: int = 0
     """base seed; trial k of episode e uses (seed, e, k)"""
     nav: NavConfig = field(default_factory=NavConfig)

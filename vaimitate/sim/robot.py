@@ -86,6 +86,16 @@ class Robot:
     def _drive(self, forward_m: float, turn_rad: float) -> bool:
         """Dynamic mode: wheel velocity control until the nominal distance or angle is covered."""
         start = self.pose
+        # a hit is a touch (distance <= 0, as in_collision), not a point within pybullet's
+        # contact margin (up to ~1 cm apart), and not a body the robot touches already: counting
+        # those left it stuck beside a wall, every move and turn "blocked" though none would
+        # touch; a move that ends pressed into what it touched is undone below
+        p.performCollisionDetection(physicsClientId=self.client)
+        touching = {
+            cp[2]
+            for cp in p.getContactPoints(bodyA=self.id, physicsClientId=self.client)
+            if cp[2] != self.floor_id
+        }
         v_lin = WHEEL_SPEED * WHEEL_RADIUS
         if forward_m != 0.0:
             sign = 1.0 if forward_m > 0 else -1.0
@@ -110,7 +120,7 @@ class Robot:
                 )
             p.stepSimulation(physicsClientId=self.client)
             if any(
-                cp[2] != self.floor_id
+                cp[2] != self.floor_id and cp[8] <= 0.0 and cp[2] not in touching
                 for cp in p.getContactPoints(bodyA=self.id, physicsClientId=self.client)
             ):
                 blocked = True
@@ -122,4 +132,7 @@ class Robot:
         yaw = p.getEulerFromQuaternion(quat)[2]
         # keep the base upright and on the floor: casters are frictionless spheres, so it can tip
         self.set_pose(pos[0], pos[1], yaw)
+        if self.in_collision():  # pressed into what it touched at the start, as kinematic
+            self.set_pose(*start)
+            return True
         return False
