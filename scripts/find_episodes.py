@@ -11,6 +11,11 @@ away whose view shares no landmark with the goal's. Prints YAML for configs/eval
     # tuning files' (the room has no room left for 0.5 m from all four files)
     .venv/bin/python scripts/find_episodes.py --n 12 --seed 41 --avoid default --avoid extended \
         --avoid-loose dev --avoid-loose dev2 --min-separation 1.0
+    # holdout.yaml (round 20): 16 more, never tuned on; 0.5 m from the reported files' starts
+    # and goals, 0.15 m from the tuning files'
+    .venv/bin/python scripts/find_episodes.py --n 16 --seed 97 --avoid default --avoid extended \
+        --avoid-loose dev --avoid-loose dev2 --avoid-loose dev3 --avoid-loose-m 0.15 \
+        --min-separation 0.5
     # near.yaml: 5-15 actions, the goal may be in view
     .venv/bin/python scripts/find_episodes.py --n 10 --seed 5 --min-path 5 --max-path 15 \
         --overlap allow --distance 0.3 1.2 --facing any

@@ -43,7 +43,15 @@ def test_default_episodes_are_valid(episodes: list[Episode]) -> None:
 
 @pytest.mark.slow
 @pytest.mark.parametrize(
-    ("name", "least"), [("dev", 8), ("dev2", 12), ("dev3", 11), ("near", 8), ("extended", 16)]
+    ("name", "least"),
+    [
+        ("dev", 8),
+        ("dev2", 12),
+        ("dev3", 11),
+        ("near", 8),
+        ("extended", 16),
+        ("holdout", 16),
+    ],
 )
 def test_every_episodes_file_passes_its_checks(world: World, name: str, least: int) -> None:
     cfg = file_checks(dataclasses.replace(CFG, episodes=name))
@@ -56,12 +64,15 @@ def test_every_episodes_file_passes_its_checks(world: World, name: str, least: i
         return
     assert cfg.overlap == "forbid" and (cfg.min_path, cfg.max_path) == (20, 40)
     # tuning and reported episodes share no place: no start or goal within 0.5 m of another
-    # file's (dev3 keeps only 0.3 m from the other tuning files: the room is full)
+    # file's (dev3 keeps only 0.3 m from the other tuning files, and holdout 0.15 m from
+    # them: the room is full)
     others = {
         "dev": [("default", 0.5)],
         "dev2": [("default", 0.5), ("extended", 0.5)],
         "dev3": [("default", 0.5), ("extended", 0.5), ("dev", 0.3), ("dev2", 0.3)],
         "extended": [("default", 0.5), ("dev", 0.5)],
+        "holdout": [("default", 0.5), ("extended", 0.5)]
+        + [(f, 0.15) for f in ("dev", "dev2", "dev3")],
     }[name]
     taken = [(*p[:2], m) for o, m in others for e in load_episodes(o)[1] for p in (e.start, e.goal)]
     for ep in eps:

@@ -307,6 +307,7 @@ def test_bad_nav_and_reach_settings_are_one_line(
         "nav.drive_goal_deg=-5",
         "nav.drive_clear_m=nan",
         "nav.drive_yield=-1",
+        "nav.goal_place_m=-0.3",
     ):
         res = runner.invoke(
             app,

@@ -73,6 +73,11 @@ class NavConfig:
     within this path cost of each other (navigate/goal.py); 0: the best ``goal_nodes``"""
     goal_vote_k: int = 10
     """candidates that vote when ``goal_vote`` > 0"""
+    goal_place_m: float = 0.0
+    """the goal's place on the metric map (the drive's goal, homing, arrival, the veto): 0, the
+    median position of all its nodes; > 0, of those the map puts within this many metres of
+    the best one (round 20: a node 0.4-1.3 m back along the goal's heading pulls the median
+    off; scripts/probes/goal_place.py)"""
     goal_candidates: int = 64
     """nearest frames in feature space that are scored as goal nodes"""
     localise: int = 32

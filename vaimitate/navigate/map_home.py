@@ -44,12 +44,18 @@ MOST_MOVES = 40
 """moves a homing may take (its turns included)"""
 
 
-def goal_place(pose: np.ndarray, part: np.ndarray, goal_nodes: list[int]) -> np.ndarray:
+def goal_place(
+    pose: np.ndarray, part: np.ndarray, goal_nodes: list[int], near_m: float = 0.0
+) -> np.ndarray:
     """pose: (F, 3) the map, part: (F,) its connected sets -> (3,) the goal's map pose: the
-    median position of the goal nodes on the best one's set, the best one's heading."""
+    median position of the goal nodes on the best one's set (``near_m`` > 0: of those within
+    ``near_m`` of the best one on the map, itself always), the best one's heading."""
     nodes = np.asarray(goal_nodes)
     same = nodes[part[nodes] == part[nodes[0]]]
-    return np.r_[np.median(pose[same, :2], axis=0), pose[nodes[0], 2]]
+    xy = pose[same, :2]
+    if near_m > 0:
+        xy = xy[np.hypot(*(xy - xy[0]).T) <= near_m]
+    return np.r_[np.median(xy, axis=0), pose[nodes[0], 2]]
 
 
 def homing_moves(
@@ -141,7 +147,7 @@ def plan_home(
     if (arriving and cfg.arrive_m <= 0) or part[node] != part[goal_nodes[0]]:
         return None
     k = cfg.arrive_goal_k if arriving else 0
-    goal = goal_place(pose, part, goal_nodes[:k] if k > 0 else goal_nodes)
+    goal = goal_place(pose, part, goal_nodes[:k] if k > 0 else goal_nodes, cfg.goal_place_m)
     at = pose[node] if at is None else at
     dist = float(np.hypot(*(goal[:2] - at[:2])))
     start = pose[node] if start is None else start

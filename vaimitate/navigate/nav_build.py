@@ -100,6 +100,7 @@ def check_nav_config(cfg: NavConfig) -> None:
         "closures_per_frame",
         "stop_nodes",
         "goal_vote",
+        "goal_place_m",
         "stop_offset_m",
         "map_home_max",
         "map_home_min",

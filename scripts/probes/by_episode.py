@@ -1,0 +1,73 @@
+"""Where an evaluation's failures fall: successes per episode pooled over runs (seeds), each
+episode's failure causes, and its goal nodes' distances from the goal (the evaluator's
+diagnosis: ground truth for the report, read by no agent).
+
+    .venv/bin/python scripts/probes/by_episode.py results/nav/px-ours-s{0,1,2}-extended-r19 \
+        > results/probes/by_episode-extended-r19.txt
+
+A handful of episodes failed on every seed points at those goals (where the room puts them,
+what their view shows), not at trial-to-trial noise; failures spread thinly point at the agent.
+Positive control: the same table for the runs' trials with the episode labels shuffled within
+each run (``--shuffle``) must spread the failures over the episodes.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from collections import Counter, defaultdict
+from pathlib import Path
+
+import numpy as np
+
+
+def load(runs: list[Path], shuffle: bool) -> list[dict]:
+    """The trials of every run; ``shuffle``: each run's episode labels permuted (control)."""
+    rng = np.random.default_rng(0)
+    out = []
+    for run in runs:
+        trials = json.loads((run / "trials.json").read_text())
+        if shuffle:
+            names = rng.permutation([t["episode"] for t in trials])
+            for t, name in zip(trials, names, strict=True):
+                t["episode"] = str(name)
+        out.extend(trials)
+    return out
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("runs", nargs="+", type=Path, help="evaluation folders (with trials.json)")
+    ap.add_argument("--shuffle", action="store_true", help="positive control")
+    args = ap.parse_args()
+    trials = load(args.runs, args.shuffle)
+    wins: dict[str, list[int]] = defaultdict(list)
+    causes: dict[str, Counter] = defaultdict(Counter)
+    nodes: dict[str, list[float]] = defaultdict(list)
+    for t in trials:
+        ep, d = t["episode"], t["diagnosis"]
+        wins[ep].append(int(t["success"]))
+        if not t["success"]:
+            causes[ep][d["cause"]] += 1
+        if d.get("goal_nodes") and t["trial"] == 0:  # one goal attachment per run
+            nodes[ep].append(float(np.median([g["m"] for g in d["goal_nodes"]])))
+    print(f"{len(trials)} trials in {len(args.runs)} runs" + (" (labels shuffled)" * args.shuffle))
+    print(f"{'episode':<8} {'successes':>10} {'goal nodes median m (per run)':<32} failures")
+    for ep in sorted(wins):
+        w = wins[ep]
+        m = " ".join(f"{x:.2f}" for x in nodes[ep])
+        why = ", ".join(f"{n} {c}" for c, n in causes[ep].most_common())
+        print(f"{ep:<8} {sum(w):>4}/{len(w):<5} {m:<32} {why}")
+    rates = sorted((sum(w) / len(w), ep) for ep, w in wins.items())
+    worst = [ep for r, ep in rates if r < 0.5]
+    rest = [x for ep in wins if ep not in worst for x in wins[ep]]
+    lost = sum(len(wins[ep]) - sum(wins[ep]) for ep in worst)
+    total = sum(len(w) - sum(w) for w in wins.values())
+    print(
+        f"episodes under half: {', '.join(worst) or 'none'} ({lost} of {total} failures); "
+        f"the others {sum(rest)}/{len(rest)}"
+    )
+
+
+if __name__ == "__main__":
+    main()
