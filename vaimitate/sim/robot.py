@@ -87,9 +87,9 @@ class Robot:
         """Dynamic mode: wheel velocity control until the nominal distance or angle is covered."""
         start = self.pose
         # a hit is a touch (distance <= 0, as in_collision), not a point within pybullet's
-        # contact margin (up to ~1 cm apart), and not a body the robot touches already: counting
-        # those left it stuck beside a wall, every move and turn "blocked" though none would
-        # touch; a move that ends pressed into what it touched is undone below
+        # contact margin (up to ~1 cm apart), and not a body already that near at the start:
+        # counting those left the robot stuck beside a box, every move and turn "blocked"
+        # though none would touch; a move that ends in contact with one is undone below
         p.performCollisionDetection(physicsClientId=self.client)
         touching = {
             cp[2]
