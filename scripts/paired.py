@@ -8,6 +8,11 @@ differs differs because of the setting. Per pair of runs and pooled: successes o
 trials the second saved (failed in A, succeeded in B) and spoiled (the reverse), how many
 trajectories are identical, and the exact two-sided sign test (McNemar's) on saved against
 spoiled: what a paired count says that two intervals side by side cannot.
+
+The sign test treats trials as independent, but the 5 trials of an episode share its goal,
+and a goal the agent cannot place fails every trial. ``--by-episode`` adds the cautious
+count: each (run pair, episode) is one unit, won by the run with more successes on it, and
+the sign test runs on those units.
 """
 
 from __future__ import annotations
@@ -44,9 +49,25 @@ def compare(a: Path, b: Path) -> tuple[int, int, int, int, int, int]:
     return ka, kb, saved, spoiled, same, len(ta)
 
 
+def by_episode(a: Path, b: Path) -> tuple[int, int, int]:
+    """(episodes where b has more successes, where a has, ties) of one pair of runs."""
+    ta, tb = trials(a), trials(b)
+    wins = [0, 0, 0]
+    for ep in sorted({e for e, _ in ta}):
+        da = sum(t["success"] for (e, _), t in ta.items() if e == ep)
+        db = sum(t["success"] for (e, _), t in tb.items() if e == ep)
+        wins[0 if db > da else 1 if da > db else 2] += 1
+    return wins[0], wins[1], wins[2]
+
+
 def main(argv: list[str]) -> None:
+    episodes = "--by-episode" in argv
+    argv = [a for a in argv if a != "--by-episode"]
     if len(argv) < 2 or len(argv) % 2:
-        raise SystemExit("usage: paired.py RUN_A RUN_B [RUN_A RUN_B ...]")
+        raise SystemExit("usage: paired.py [--by-episode] RUN_A RUN_B [RUN_A RUN_B ...]")
+    missing = [r for r in argv if not (Path(r) / "trials.json").is_file()]
+    if missing:  # a run not finished, or a typo: say which, not a traceback
+        raise SystemExit(f"paired.py: no trials.json in {missing[0]}")
     total = [0] * 6
     for a, b in zip(argv[::2], argv[1::2], strict=True):
         row = compare(Path(a), Path(b))
@@ -54,6 +75,13 @@ def main(argv: list[str]) -> None:
         print(line(f"{Path(a).name} -> {Path(b).name}", row))
     if len(argv) > 2:
         print(line("pooled", tuple(total)))
+    if episodes:
+        units = [by_episode(Path(a), Path(b)) for a, b in zip(argv[::2], argv[1::2], strict=True)]
+        up, down, tie = (sum(u[i] for u in units) for i in range(3))
+        print(
+            f"by episode: the second run ahead on {up}, behind on {down}, level on {tie}; "
+            f"sign test p = {sign_test(up, down):.3f}"
+        )
 
 
 def line(name: str, row: tuple) -> str:
