@@ -49,9 +49,9 @@ def test_the_goal_place_is_the_median_of_its_nodes_on_the_best_ones_map() -> Non
 
 
 def test_goal_place_m_keeps_the_nodes_beside_the_best_one() -> None:
-    """Four nodes, the best at the goal and three strung 0.6-1.0 m back along its heading
-    (what the look-alikes of a goal view do): their median lands 0.7 m off, the nodes within
-    0.3 m of the best stay at the goal; nodes on another part are left out either way."""
+    """Four nodes, the best at the goal and three strung 0.6-1.0 m from it on one side (as a
+    goal view's look-alikes lie): their median lands 0.7 m off, the nodes within 0.3 m of the
+    best stay at the goal; nodes on another part are left out either way."""
     pose = np.array([[0, 0, 0], [-0.6, 0, 0], [-0.8, 0, 0], [-1.0, 0, 0], [0.1, 0, 0]], float)
     part = np.array([0, 0, 0, 0, 1])
     nodes = [0, 1, 2, 4, 3]

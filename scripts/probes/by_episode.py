@@ -9,6 +9,13 @@ A handful of episodes failed on every seed points at those goals (where the room
 what their view shows), not at trial-to-trial noise; failures spread thinly point at the agent.
 Positive control: the same table for the runs' trials with the episode labels shuffled within
 each run (``--shuffle``) must spread the failures over the episodes.
+
+``--offsets EPISODES`` (the runs' episode file) also says where the goal nodes more than 0.4 m
+off lie on the episodes under half, in the goal's own frame (forward along its heading,
+lateral), from the dataset's recorded poses (``--data``):
+
+    .venv/bin/python scripts/probes/by_episode.py results/nav/px-ours-s{0,1,2}-extended-r19 \
+        --offsets extended
 """
 
 from __future__ import annotations
@@ -39,6 +46,8 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("runs", nargs="+", type=Path, help="evaluation folders (with trials.json)")
     ap.add_argument("--shuffle", action="store_true", help="positive control")
+    ap.add_argument("--offsets", help="the runs' episodes file: where the off goal nodes lie")
+    ap.add_argument("--data", type=Path, default=Path("data/exploration"))
     args = ap.parse_args()
     trials = load(args.runs, args.shuffle)
     wins: dict[str, list[int]] = defaultdict(list)
@@ -66,6 +75,35 @@ def main() -> None:
     print(
         f"episodes under half: {', '.join(worst) or 'none'} ({lost} of {total} failures); "
         f"the others {sum(rest)}/{len(rest)}"
+    )
+    if args.offsets:
+        offsets(trials, worst, args.offsets, args.data)
+
+
+def offsets(trials: list[dict], worst: list[str], episodes: str, data: Path) -> None:
+    """Where the goal nodes more than 0.4 m off lie, in the goal's frame, on ``worst``."""
+    from vaimitate.data.frames import load_catalog
+    from vaimitate.navigate.episodes import load_episodes
+
+    pose = np.asarray(load_catalog(data).pose, np.float64)
+    goals = {e.name: np.asarray(e.goal, np.float64) for e in load_episodes(episodes)[1]}
+    rows = []
+    for t in trials:
+        if t["episode"] in worst and t["trial"] == 0:
+            g = goals[t["episode"]]
+            c, s = np.cos(g[2]), np.sin(g[2])
+            for n in t["diagnosis"]["goal_nodes"]:
+                if n["m"] > 0.4:
+                    dx, dy = pose[n["node"], :2] - g[:2]
+                    rows.append((dx * c + dy * s, -dx * s + dy * c))
+    if not rows:
+        print("no goal node more than 0.4 m off on those episodes")
+        return
+    fwd, lat = np.asarray(rows).T
+    print(
+        f"goal nodes > 0.4 m off on them: {len(rows)}; forward of the goal (along its heading) "
+        f"median {np.median(fwd):+.2f} m, {np.mean(fwd < 0):.2f} of them behind it; lateral "
+        f"|offset| median {np.median(np.abs(lat)):.2f} m"
     )
 
 

@@ -76,8 +76,8 @@ class NavConfig:
     goal_place_m: float = 0.0
     """the goal's place on the metric map (the drive's goal, homing, arrival, the veto): 0, the
     median position of all its nodes; > 0, of those the map puts within this many metres of
-    the best one (round 20: a node 0.4-1.3 m back along the goal's heading pulls the median
-    off; scripts/probes/goal_place.py)"""
+    the best one (round 20: look-alike nodes 0.5-0.8 m beside the goal pull the median off;
+    it failed its test on the tuning files, docs/nav-study.md)"""
     goal_candidates: int = 64
     """nearest frames in feature space that are scored as goal nodes"""
     localise: int = 32
