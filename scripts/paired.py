@@ -19,10 +19,13 @@ from __future__ import annotations
 
 import json
 import sys
+from collections import Counter
+from functools import cache
 from math import comb
 from pathlib import Path
 
 
+@cache  # compare and --by-episode read the same runs
 def trials(run: Path) -> dict[tuple[str, int], dict]:
     return {(t["episode"], t["trial"]): t for t in json.loads((run / "trials.json").read_text())}
 
@@ -51,13 +54,19 @@ def compare(a: Path, b: Path) -> tuple[int, int, int, int, int, int]:
 
 def by_episode(a: Path, b: Path) -> tuple[int, int, int]:
     """(episodes where b has more successes, where a has, ties) of one pair of runs."""
-    ta, tb = trials(a), trials(b)
-    wins = [0, 0, 0]
-    for ep in sorted({e for e, _ in ta}):
-        da = sum(t["success"] for (e, _), t in ta.items() if e == ep)
-        db = sum(t["success"] for (e, _), t in tb.items() if e == ep)
-        wins[0 if db > da else 1 if da > db else 2] += 1
-    return wins[0], wins[1], wins[2]
+    wins = []
+    for run in (a, b):
+        count: Counter[str] = Counter()
+        for (episode, _), t in trials(run).items():
+            count[episode] += t["success"]
+        wins.append(count)
+    da, db = wins
+    episodes = {e for e, _ in trials(a)}
+    return (
+        sum(db[e] > da[e] for e in episodes),
+        sum(da[e] > db[e] for e in episodes),
+        sum(da[e] == db[e] for e in episodes),
+    )
 
 
 def main(argv: list[str]) -> None:

@@ -96,9 +96,9 @@ class Lattice:
         self.cid[tuple(cells.T)] = np.arange(len(cells))
         state = np.arange(len(cells))[:, None] * n + np.arange(n)  # (C, n)
         self.fwd = np.full(state.shape, -1)  # each state's forward successor, -1: none
-        centre = self.space.origin + (cells + 0.5) * self.space.cell  # (C, 2)
+        self.centre = self.space.origin + (cells + 0.5) * self.space.cell  # (C, 2) metres
         for h in range(n):
-            ij = self.space.index(centre + self.step * unit(h * self.turn))
+            ij = self.space.index(self.centre + self.step * unit(h * self.turn))
             ok = self.space.inside(ij)
             self.fwd[ok, h] = self.cid[ij[ok, 0], ij[ok, 1]] * n + h
         self.fwd = self.fwd.ravel()
@@ -153,8 +153,7 @@ class Lattice:
         facing within ``tol_deg`` of its heading; inf where there is no way. The heading
         matters: a drive that ends facing away sees nothing like the goal, and neither the
         stop nor arrival fires (dev, seed 0: 30 views turning on the goal's place)."""
-        cells = np.argwhere(self.space.free)
-        dist = np.hypot(*((cells + 0.5) * self.space.cell + self.space.origin - goal[:2]).T)
+        dist = np.hypot(*(self.centre - goal[:2]).T)  # (C,) each free cell's, as built
         near = np.flatnonzero(dist <= tol)
         if len(near) == 0:
             near = np.array([int(np.argmin(dist))])
@@ -164,7 +163,7 @@ class Lattice:
             heads = np.array([int(np.argmin(off))])
         start = (near[:, None] * self.turns + heads).ravel()
         to_goal = dijkstra(self.reverse, indices=start, min_only=True)
-        return to_goal.reshape(len(cells), self.turns)
+        return to_goal.reshape(len(self.centre), self.turns)
 
     def action(self, values: np.ndarray, est: np.ndarray) -> int | None:
         """est: (3,) the map pose -> the move to the successor state with the fewest actions

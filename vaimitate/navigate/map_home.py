@@ -128,9 +128,9 @@ def plan_home(
     step_m: float,
     turn_deg: float,
     arriving: bool = False,
-    start: np.ndarray | None = None,
-    at: np.ndarray | None = None,
-) -> list[int] | None:
+    start: OptPose = None,
+    at: OptPose = None,
+) -> Moves:
     """pose: (F, 3) the map, part: (F,) its connected sets, node: the view's best node -> the
     moves home (``homing_moves``; [] when there already: STOP), or None: no homing here.
 

@@ -53,13 +53,17 @@ class Robot:
         p.resetBaseVelocity(self.id, [0, 0, 0], [0, 0, 0], physicsClientId=self.client)
         self.pose = (float(x), float(y), float(wrap(yaw)))
 
+    def _contacts(self, detect: bool = True) -> list[tuple]:
+        """pybullet's contact points with anything but the floor ([2] the other body, [8] the
+        distance, <= 0 touching), from a fresh detection or (``detect`` False) the last step."""
+        if detect:
+            p.performCollisionDetection(physicsClientId=self.client)
+        contacts = p.getContactPoints(bodyA=self.id, physicsClientId=self.client)
+        return [cp for cp in contacts if cp[2] != self.floor_id]
+
     def in_collision(self) -> bool:
         """True when any link touches anything but the floor (penetration, not proximity)."""
-        p.performCollisionDetection(physicsClientId=self.client)
-        for cp in p.getContactPoints(bodyA=self.id, physicsClientId=self.client):
-            if cp[2] != self.floor_id and cp[8] <= 0.0:
-                return True
-        return False
+        return any(cp[8] <= 0.0 for cp in self._contacts())
 
     def try_pose(self, x: float, y: float, yaw: float) -> bool:
         """Move to a pose if it is free; otherwise stay. Returns True when blocked."""
@@ -90,12 +94,7 @@ class Robot:
         # contact margin (up to ~1 cm apart), and not a body already that near at the start:
         # counting those left the robot stuck beside a box, every move and turn "blocked"
         # though none would touch; a move that ends in contact with one is undone below
-        p.performCollisionDetection(physicsClientId=self.client)
-        touching = {
-            cp[2]
-            for cp in p.getContactPoints(bodyA=self.id, physicsClientId=self.client)
-            if cp[2] != self.floor_id
-        }
+        touching = {cp[2] for cp in self._contacts()}
         v_lin = WHEEL_SPEED * WHEEL_RADIUS
         if forward_m != 0.0:
             sign = 1.0 if forward_m > 0 else -1.0
@@ -106,7 +105,6 @@ class Robot:
             wl, wr = -sign * WHEEL_SPEED, sign * WHEEL_SPEED
             omega = 2 * v_lin / WHEEL_SEPARATION
             steps = round(abs(turn_rad) / omega * PHYSICS_HZ)
-        blocked = False
         for i in range(steps + PHYSICS_HZ // 20):  # then 50 ms braking to settle
             on = i < steps
             for joint, w in ((0, wl), (1, wr)):
@@ -119,15 +117,9 @@ class Robot:
                     physicsClientId=self.client,
                 )
             p.stepSimulation(physicsClientId=self.client)
-            if any(
-                cp[2] != self.floor_id and cp[8] <= 0.0 and cp[2] not in touching
-                for cp in p.getContactPoints(bodyA=self.id, physicsClientId=self.client)
-            ):
-                blocked = True
-                break
-        if blocked:
-            self.set_pose(*start)
-            return True
+            if any(cp[8] <= 0.0 and cp[2] not in touching for cp in self._contacts(False)):
+                self.set_pose(*start)
+                return True
         pos, quat = p.getBasePositionAndOrientation(self.id, physicsClientId=self.client)
         yaw = p.getEulerFromQuaternion(quat)[2]
         # keep the base upright and on the floor: casters are frictionless spheres, so it can tip
