@@ -35,7 +35,14 @@ def printed_json(out: str) -> dict[str, Any]:
 
 
 def test_every_bench_script_has_a_smoke_test() -> None:
-    tested = {"bench_collect", "bench_fit", "bench_nav", "bench_planner", "bench_drive"}
+    tested = {
+        "bench_collect",
+        "bench_fit",
+        "bench_nav",
+        "bench_planner",
+        "bench_drive",
+        "bench_motion",
+    }
     assert {p.stem for p in BENCH.glob("*.py")} == tested
 
 
@@ -55,6 +62,16 @@ def test_bench_planner_runs(capsys: pytest.CaptureFixture[str]) -> None:
     out = capsys.readouterr().out
     assert printed_json(out)["files"]["default"]["paths"] == 4
     assert res["bearing_s"] > 0 and res["max_s"] > 0 and "all: ratio bearing/max" in out
+
+
+def test_bench_motion_runs(capsys: pytest.CaptureFixture[str]) -> None:
+    res = script("bench_motion").main(["--moves", "6"])
+    out = capsys.readouterr().out
+    assert res == printed_json(out) and res["moves"] == 6
+    for key in ("move", "step"):
+        assert res[f"kinematic_ms_per_{key}"] > 0 and res[f"dynamic_ms_per_{key}"] > 0
+        assert res[f"ratio_{key}_dynamic_vs_kinematic"] > 0
+    assert "per step (move + render): ratio dynamic/kinematic" in out
 
 
 @pytest.mark.slow

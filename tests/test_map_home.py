@@ -60,6 +60,19 @@ def test_goal_place_m_keeps_the_nodes_beside_the_best_one() -> None:
     assert np.allclose(goal_place(pose, part, nodes, near_m=0.7), [-0.3, 0, 0])  # 0 and 1
 
 
+def test_goal_place_centre_hedges_between_look_alikes() -> None:
+    """The best node at the goal, two more at a look-alike 0.8 m to its side and one across
+    the room: the median within 1 m lands on the look-alike (0.8 m from the goal), the box's
+    centre 0.4 m from both; with the look-alike best it is the same point. One node alone is
+    its own place under either rule."""
+    pose = np.array([[0, 0, 0.3], [0, 0.8, 0], [0, 0.8, 0], [3, 3, 0]], float)
+    part = np.zeros(4, int)
+    assert np.allclose(goal_place(pose, part, [0, 1, 2, 3], 1.0), [0, 0.8, 0.3])
+    assert np.allclose(goal_place(pose, part, [0, 1, 2, 3], 1.0, "centre"), [0, 0.4, 0.3])
+    assert np.allclose(goal_place(pose, part, [1, 0, 2, 3], 1.0, "centre"), [0, 0.4, 0])
+    assert np.allclose(goal_place(pose, part, [3, 0], 1.0, "centre"), [3, 3, 0])
+
+
 def test_the_agent_homes_on_the_map_before_it_stops(
     world: World, tiny_checkpoints: dict[str, Path]
 ) -> None:

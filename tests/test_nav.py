@@ -308,6 +308,7 @@ def test_bad_nav_and_reach_settings_are_one_line(
         "nav.drive_clear_m=nan",
         "nav.drive_yield=-1",
         "nav.goal_place_m=-0.3",
+        "nav.goal_place=mean",
     ):
         res = runner.invoke(
             app,

@@ -11,6 +11,10 @@ the ``mode of best k`` rules and ran it on round 19's graph (the defaults):
     .venv/bin/python scripts/probes/goal_place.py runs/px-ours-s0/checkpoints/last.ckpt \
         --n 300 --seed 0 > results/probes/goal-place-modes-s0.txt
 
+Round 21 added ``box centre within r`` and ``mean within r`` (the hedge between look-alike
+places, ``nav.goal_place=centre``) and ran it as ``--n 300 --seed 0`` on seed 0 and ``--n 500
+--seed 0`` on seeds 1 and 2 (``results/probes/goal-place-hedge-sN.txt``).
+
 The agent's homing and arrival (navigate/map_home.py) drive to the goal's *place* on the metric
 map: today the median position of its goal nodes (those on the best node's part of the map).
 In 21 % of goals one of the five nodes lies outside the success region (round 8), and a median
@@ -24,6 +28,8 @@ Rules (all read only the map and the nodes' order, best first):
 - ``median of all`` (today), ``best k`` (k = 1, 2, 3: round 12's ``arrive_goal_k``);
 - ``near the best, r``: the median of the nodes the map puts within r metres of the best one;
 - ``medoid``: the node with the least summed map distance to the others;
+- ``box centre within r`` (round 21): the centre of the box around the nodes within r of the
+  best one (``nav.goal_place=centre``), and ``mean within r``, their mean;
 - ``mode of best k, h`` (round 20): the densest point of the best k of the 64 candidates,
   weighted by their goal scores (a vote, as the drive's over its fixes).
 
@@ -69,6 +75,10 @@ def rules(pose: np.ndarray, nodes: np.ndarray) -> dict[str, np.ndarray]:
     for r in (0.2, 0.3, 0.5):
         out[f"near the best, r={r}"] = np.median(xy[d[0] <= r], 0)
     out["medoid"] = xy[int(np.argmin(d.sum(1)))]
+    for r in (0.6, 0.8, 1.0, 1.2):  # round 21: the hedge between look-alikes
+        near = xy[d[0] <= r]
+        out[f"box centre within {r}"] = (near.min(0) + near.max(0)) / 2
+        out[f"mean within {r}"] = near.mean(0)
     return out
 
 

@@ -78,6 +78,9 @@ class NavConfig:
     median position of all its nodes; > 0, of those the map puts within this many metres of
     the best one (round 20: look-alike nodes 0.5-0.8 m beside the goal pull the median off;
     it failed its test on the tuning files, docs/nav-study.md)"""
+    goal_place: str = "median"
+    """... and how those nodes' positions give it: median, or centre (the centre of the box
+    around them: round 21's hedge between look-alike places, docs/nav-study.md)"""
     goal_candidates: int = 64
     """nearest frames in feature space that are scored as goal nodes"""
     localise: int = 32

@@ -39,7 +39,7 @@ class MapNavAgent(MacroNavAgent):
         self.part = int(part[self.goal_nodes[0]])
         space = FreeSpace(pose[part == self.part, :2], cfg.drive_free_m)
         self.lattice = Lattice(space, self.step_m, self.turn_deg, cfg.drive_clear_m)
-        self.goal = goal_place(pose, part, self.goal_nodes, cfg.goal_place_m)
+        self.goal = goal_place(pose, part, self.goal_nodes, cfg.goal_place_m, cfg.goal_place)
         self.values = self._values()
 
     def _act_on(self, u: np.ndarray) -> int:

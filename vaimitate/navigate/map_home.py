@@ -44,18 +44,30 @@ MOST_MOVES = 40
 """moves a homing may take (its turns included)"""
 
 
+PLACE_RULES = ("median", "centre")
+"""nav.goal_place: how the goal nodes' positions give the goal's place (``goal_place``)"""
+
+
 def goal_place(
-    pose: np.ndarray, part: np.ndarray, goal_nodes: list[int], near_m: float = 0.0
+    pose: np.ndarray,
+    part: np.ndarray,
+    goal_nodes: list[int],
+    near_m: float = 0.0,
+    rule: str = "median",
 ) -> np.ndarray:
-    """pose: (F, 3) the map, part: (F,) its connected sets -> (3,) the goal's map pose: the
-    median position of the goal nodes on the best one's set (``near_m`` > 0: of those within
-    ``near_m`` of the best one on the map, itself always), the best one's heading."""
+    """pose: (F, 3) the map, part: (F,) its connected sets -> (3,) the goal's map pose from the
+    goal nodes on the best one's set (``near_m`` > 0: those within ``near_m`` of the best one on
+    the map, itself always): their median position (``rule`` median) or the centre of the box
+    around them (centre: the point whose farthest node, along each axis, is nearest; between
+    two look-alike places under a metre apart it lies within half a metre of both), and the
+    best one's heading."""
     nodes = np.asarray(goal_nodes)
     same = nodes[part[nodes] == part[nodes[0]]]
     xy = pose[same, :2]
     if near_m > 0:
         xy = xy[np.hypot(*(xy - xy[0]).T) <= near_m]
-    return np.r_[np.median(xy, axis=0), pose[nodes[0], 2]]
+    where = (xy.min(0) + xy.max(0)) / 2 if rule == "centre" else np.median(xy, axis=0)
+    return np.r_[where, pose[nodes[0], 2]]
 
 
 def homing_moves(
@@ -147,7 +159,8 @@ def plan_home(
     if (arriving and cfg.arrive_m <= 0) or part[node] != part[goal_nodes[0]]:
         return None
     k = cfg.arrive_goal_k if arriving else 0
-    goal = goal_place(pose, part, goal_nodes[:k] if k > 0 else goal_nodes, cfg.goal_place_m)
+    nodes = goal_nodes[:k] if k > 0 else goal_nodes
+    goal = goal_place(pose, part, nodes, cfg.goal_place_m, cfg.goal_place)
     at = pose[node] if at is None else at
     dist = float(np.hypot(*(goal[:2] - at[:2])))
     start = pose[node] if start is None else start

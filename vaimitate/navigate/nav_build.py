@@ -31,6 +31,7 @@ from vaimitate.navigate.filter_agent import FilterNavAgent
 from vaimitate.navigate.graph import graph_closures, graph_on
 from vaimitate.navigate.macro_agent import MacroNavAgent
 from vaimitate.navigate.map_agent import MapNavAgent
+from vaimitate.navigate.map_home import PLACE_RULES
 from vaimitate.navigate.memory import save_atomic, touch
 from vaimitate.navigate.nav_agent import NavAgent
 from vaimitate.navigate.scores import SCORES
@@ -118,6 +119,10 @@ def check_nav_config(cfg: NavConfig) -> None:
     bad = [k for k in nonneg if not getattr(cfg, k) >= 0]
     if bad:
         raise ConfigError(f"nav.{bad[0]} must be >= 0, got {getattr(cfg, bad[0])}")
+    if cfg.goal_place not in PLACE_RULES:
+        raise ConfigError(
+            f"unknown nav.goal_place '{cfg.goal_place}' (valid: {', '.join(PLACE_RULES)})"
+        )
     if not cfg.closure_cost > 0:
         raise ConfigError(f"nav.closure_cost must be positive, got {cfg.closure_cost}")
     for key in ("drive_free_m", "drive_goal_m"):

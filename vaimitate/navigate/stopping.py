@@ -68,7 +68,7 @@ class Stopping:
         node, p = self._best(u)
         if p < cfg.arrive_p or part[node] != part[self.goal_nodes[0]]:
             return False
-        goal = goal_place(pose, part, self.goal_nodes, cfg.goal_place_m)
+        goal = goal_place(pose, part, self.goal_nodes, cfg.goal_place_m, cfg.goal_place)
         self.vetoed = bool(np.hypot(*(goal[:2] - pose[node, :2])) > cfg.map_veto_m)
         return self.vetoed
 

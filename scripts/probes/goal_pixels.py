@@ -1,0 +1,166 @@
+"""Goal re-ranking probe: does a direct comparison of the pixels pick the goal's node better
+than the reach head's score?
+
+    .venv/bin/python scripts/probes/goal_pixels.py runs/px-ours-s0/checkpoints/last.ckpt \
+        --n 300 --seed 0 > results/probes/goal-pixels-s0.txt
+    .venv/bin/python scripts/probes/goal_pixels.py runs/px-ours-s0/checkpoints/last.ckpt \
+        --n 200 --seed 1 --at-frames      # the positive control
+
+Round 20 found the stack's failures on a few goals whose goal nodes lie 0.4-0.8 m *beside*
+the goal: views whose embeddings the head cannot tell from the goal's. A view a few
+centimetres from the goal pose is nearly the goal image itself, pixel for pixel, while one
+0.6 m to the side shows the near furniture shifted. So this probe re-ranks the agent's
+``goal_candidates`` (navigate/goal.py, the head's 64 nearest frames) by a pixel distance in
+the manner of SeqSLAM (Milford & Wyeth 2012): both 42×42 grey views patch-normalised
+(each 6×6 patch to zero mean and unit spread), then the mean absolute difference, the least
+over horizontal shifts of up to ``--shift`` pixels (a view's heading differs from the goal's by
+up to half a turn, 7.5°, about 4 pixels at the camera's field of view).
+
+Rules, each giving an order of the candidates:
+- ``default``: the agent's (the head's score, best first);
+- ``pixels``: the pixel distance alone, over all candidates;
+- ``pixels in best k``: the head's best k, re-ordered by pixels;
+- ``rank sum``: the sum of the two ranks.
+Per rule: "first in" (the first node in the success region), "any of 5 in", "all 5 in", and
+"place > 0.5 m": the median of the first five on the metric map, mapped into the room by a
+rigid fit of the map part to its frames' recorded poses (as scripts/probes/goal_place.py),
+more than 0.5 m from the goal: the place homing drives to. Poses are read for the report only;
+no agent reads one. Goals are random free poses, none within 0.5 m of a start or goal of the
+reported files (``--avoid``). Positive control (``--at-frames``): a goal at a recorded frame's
+pose re-renders that frame, so ``pixels`` must put a node in the region first nearly always.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from vaimitate.config import EvalConfig, NavConfig
+from vaimitate.data.frames import MemoryFrames, load_catalog
+from vaimitate.learn.fit import load_system
+from vaimitate.navigate.diagnosis import pose_error
+from vaimitate.navigate.goal import goal_scores
+from vaimitate.navigate.nav_build import data_folder, make_nav_agent
+from vaimitate.navigate.trials import wilson
+from vaimitate.sim.camera import to_model_view
+from vaimitate.sim.world import world_from_description
+
+sys.path.insert(0, str(Path(__file__).parent))
+from goal_nodes import draw_goals, goal_parser  # noqa: E402
+from goal_place import align  # noqa: E402
+
+PATCH = 6
+"""side of the patches each view is normalised in (42 = 7 patches)"""
+
+
+def patch_normalise(v: np.ndarray) -> np.ndarray:
+    """v: (..., 42, 42) uint8 -> (..., 42, 42) float32, each PATCH×PATCH patch at zero mean and
+    unit spread (a flat patch stays zero): lighting and contrast drop out, layout stays."""
+    *lead, h, w = v.shape
+    p = v.astype(np.float32).reshape(*lead, h // PATCH, PATCH, w // PATCH, PATCH)
+    p = p - p.mean(axis=(-3, -1), keepdims=True)
+    p = p / (p.std(axis=(-3, -1), keepdims=True) + 1.0)
+    return p.reshape(*lead, h, w)
+
+
+def pixel_distance(goal: np.ndarray, views: np.ndarray, shift: int) -> np.ndarray:
+    """goal: (42, 42), views: (K, 42, 42) patch-normalised -> (K,) the least mean absolute
+    difference over horizontal shifts -shift..shift of the overlap."""
+    best = np.full(len(views), np.inf, np.float32)
+    w = goal.shape[-1]
+    for s in range(-shift, shift + 1):
+        g = goal[:, max(0, s) : w + min(0, s)]
+        v = views[:, :, max(0, -s) : w + min(0, -s)]
+        best = np.minimum(best, np.abs(v - g[None]).mean(axis=(1, 2)))
+    return best
+
+
+def orders(found: np.ndarray, d: np.ndarray) -> dict[str, np.ndarray]:
+    """found: (K,) candidates best first by the head, d: (K,) their pixel distances -> orders."""
+    out = {"default": found, "pixels": found[np.argsort(d, kind="stable")]}
+    for k in (5, 16):
+        out[f"pixels in best {k}"] = np.r_[found[:k][np.argsort(d[:k], kind="stable")], found[k:]]
+    rank_pix = np.argsort(np.argsort(d, kind="stable"), kind="stable")
+    out["rank sum"] = found[np.argsort(np.arange(len(found)) + rank_pix, kind="stable")]
+    return out
+
+
+def montage_row(grey: np.ndarray, frames: np.ndarray, nodes: np.ndarray, nearest: int):
+    """(42, 42 * 5 + 8) uint8: the goal, its first three nodes and the nearest frame."""
+    gap = np.full((42, 2), 255, np.uint8)
+    parts = [grey, *(frames[n] for n in nodes[:3]), frames[nearest]]
+    return np.concatenate([x for v in parts for x in (v, gap)][:-1], 1)
+
+
+def main() -> None:
+    ap = goal_parser(__doc__)
+    ap.add_argument("--shift", type=int, default=4)
+    ap.add_argument("--montage", type=Path, default=None)
+    args = ap.parse_args()
+    system = load_system(args.checkpoint)
+    cfg, ecfg = NavConfig(), EvalConfig()
+    agent = make_nav_agent(system, args.checkpoint, cfg)
+    folder = data_folder(args.checkpoint, cfg)
+    cat = load_catalog(folder)
+    frames = MemoryFrames(cat, folder / ".cache").array
+    truth = np.asarray(cat.pose, np.float64)
+    pose, part = agent.map_pose, agent.map_part
+    fits = {}
+    for p in np.unique(part):
+        on = np.flatnonzero(part == p)
+        if len(on) >= 100:
+            fits[p] = align(pose[on, :2], truth[on, :2])
+    counts: dict[str, np.ndarray] = {}
+    rows, wall = [], {True: [], False: []}  # wall distance of goals whose place is off / not
+    with world_from_description(system.env) as world:
+        hx, hy = world.room.half
+        goals = draw_goals(world, args, truth)
+        for goal in goals:
+            rgb = world.camera.render(*goal)
+            grey = to_model_view(rgb[None])[0]
+            ug = agent._unit(rgb if agent.reads_rgb else grey)
+            found, _ = goal_scores(agent.scorer, agent.u, agent.memory, ug, cfg)
+            d = pixel_distance(patch_normalise(grey), patch_normalise(frames[found]), args.shift)
+            g = np.asarray(goal, np.float64)
+            for name, order in orders(found, d).items():
+                m, deg = pose_error(truth[order[:5]], g)
+                ok = (m <= ecfg.success_m) & (deg <= ecfg.success_deg)
+                top = order[:5][part[order[:5]] == part[order[0]]]
+                far = True
+                if part[order[0]] in fits:
+                    r, me, mt = fits[part[order[0]]]
+                    xy = r @ (np.median(pose[top, :2], 0) - me) + mt
+                    far = bool(np.hypot(*(xy - g[:2])) > ecfg.success_m)
+                counts.setdefault(name, np.zeros(4, int))
+                counts[name] += [ok[0], ok.any(), ok.all(), far]
+                if name == "default":
+                    wall[far].append(min(hx - abs(g[0]), hy - abs(g[1])))
+                    if args.montage and not ok[0] and len(rows) < 12:
+                        m_all, deg_all = pose_error(truth, g)
+                        near = np.flatnonzero((m_all <= 0.15) & (deg_all <= 10))
+                        best = near[np.argmin(m_all[near])] if len(near) else order[0]
+                        rows.append(montage_row(grey, frames, order, int(best)))
+    n = len(goals)
+    if rows:
+        img = np.concatenate(rows, 0)
+        cv2.imwrite(str(args.montage), cv2.resize(img, None, fx=2, fy=2, interpolation=0))
+    kind = "exploration frames' poses (positive control)" if args.at_frames else "random poses"
+    print(f"{args.checkpoint}: {n} goals at {kind}, seed {args.seed}, shift {args.shift}")
+    head = ("first in", "any of 5 in", "all 5 in", "place > 0.5 m")
+    print(f"{'rule':<20}" + "".join(f"{h:>22}" for h in head))
+    for name, row in counts.items():
+        cells = [f"{c:4d}/{n} [{wilson(c, n)[0]:.2f}, {wilson(c, n)[1]:.2f}]" for c in row]
+        print(f"{name:<20}" + "".join(f"{c:>22}" for c in cells))
+    for far, label in ((True, "over 0.5 m off"), (False, "within 0.5 m")):
+        w = np.asarray(wall[far])
+        if len(w):
+            share, mid = np.mean(w <= 0.5), np.median(w)
+            print(f"goals whose default place is {label}: {len(w)}, within 0.5 m of a wall "
+                  f"{share:.2f}, median wall distance {mid:.2f} m")  # fmt: skip
+
+
+if __name__ == "__main__":
+    main()
