@@ -3,11 +3,14 @@ move, and per trial step with the camera, against the kinematic body.
 
     python bench/bench_motion.py --moves 300
 
-Both worlds walk the same seeded random moves from the same random free poses (a blocked move
-restarts the walk at a new pose, as scripts/probes/motion_error.py does). "Per move" times
-``World.step`` alone; "per step" adds the camera's render, which a trial pays every step
-too, so it is the ratio a user sees in an evaluation's simulator time. Each is timed twice in
-the order ABBA (a drift in the machine's speed cancels). The bare path is the kinematic body.
+Both worlds walk the same seeded random actions from the same random free pose (a blocked
+move restarts the walk at the next of a seeded list of free poses, as
+scripts/probes/motion_error.py does); the wheeled body's moves are not exact, so the two
+paths part after the first move and their blocked counts (the last timed walk's) differ.
+"Per move" times ``World.step`` alone; "per step" adds the camera's render, which a trial
+pays every step too, so it is the ratio a user sees in an evaluation's simulator time. Each is
+timed twice in the order ABBA (a drift in the machine's speed cancels). The bare path is the
+kinematic body.
 """
 
 from __future__ import annotations

@@ -25,8 +25,9 @@ def wrap(angle: float) -> float:
 class Robot:
     """A TurtleBot in a room; its pose is (x, y, yaw) on the floor.
 
-    Kinematic motion sets the pose exactly (deterministic, ~0.2 ms); dynamic motion drives the
-    wheels with velocity control at 240 Hz (realistic, ~20x slower). Either way a move that ends
+    Kinematic motion sets the pose exactly (deterministic, 0.04 ms a move); dynamic motion drives
+    the wheels with velocity control at 240 Hz (realistic, 9.9 ms a move: 1.8x a kinematic
+    step once the camera's render is counted; bench/bench_motion.py). Either way a move that ends
     in contact with anything but the floor is undone and reported as a collision.
     """
 

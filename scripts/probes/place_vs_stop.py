@@ -1,0 +1,81 @@
+"""Where the closed loop's misses come from: the goal's place on the map, or getting there?
+
+    .venv/bin/python scripts/probes/place_vs_stop.py runs/px-ours-s0/checkpoints/last.ckpt \
+        results/nav18/home-s0-dev results/nav21/hedge-s0-dev --rule median centre \
+        --place-m 0 0.8
+
+Round 21 found the goal-place probes (scripts/probes/goal_place.py, goal_verify.py: random
+goals, the place against the goal) and the closed loop disagree: rules that put the place
+inside the success region more often lost trials. This probe reads evaluation runs
+(``trials.json`` and ``summary.json``), rebuilds each run's goal place from its trials'
+goal nodes (``diagnosis.goal_nodes``) and the checkpoint's metric map with the run's rule
+(``--rule``, ``--place-m``: the ``nav.goal_place`` and ``nav.goal_place_m`` it ran with),
+takes it into the room by a rigid fit of the map part to its frames' recorded poses
+(diagnosis only), and splits every trial by outcome:
+- ``place m``: the place's distance from the goal;
+- ``end to place m``: where the robot ended against the place (what homing and the stop add);
+- the share of trials whose place is over 0.5 m (the success region) or 0.3 m off.
+Positive control (``--control``): the goal put at the recorded pose of each trial's best goal
+node, and the place that node's own (the rule's radius shrunk to nothing), so the place error
+is the map's own error at one frame after the rigid fit (a median of about 0.06 m, round 8).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from vaimitate.config import NavConfig
+from vaimitate.data.frames import load_catalog
+from vaimitate.learn.fit import load_system
+from vaimitate.navigate.map_home import goal_place
+from vaimitate.navigate.nav_build import data_folder, make_nav_agent
+
+sys.path.insert(0, str(Path(__file__).parent))
+from goal_place import align  # noqa: E402
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("checkpoint", type=Path)
+    ap.add_argument("runs", type=Path, nargs="+")
+    ap.add_argument("--rule", nargs="+", default=["median"])
+    ap.add_argument("--place-m", type=float, nargs="+", default=[0.0])
+    ap.add_argument("--control", action="store_true", help="positive control")
+    args = ap.parse_args()
+    rules = args.rule * len(args.runs) if len(args.rule) == 1 else args.rule
+    radii = args.place_m * len(args.runs) if len(args.place_m) == 1 else args.place_m
+    system = load_system(args.checkpoint)
+    cfg = NavConfig()
+    agent = make_nav_agent(system, args.checkpoint, cfg)
+    truth = np.asarray(load_catalog(data_folder(args.checkpoint, cfg)).pose, np.float64)
+    pose, part = agent.map_pose, agent.map_part
+    fits = {p: align(pose[part == p, :2], truth[part == p, :2]) for p in np.unique(part)}
+    for run, rule, radius in zip(args.runs, rules, radii, strict=True):
+        goals = {e["name"]: np.asarray(e["goal"]) for e in
+                 json.loads((run / "summary.json").read_text())["episodes"]}  # fmt: skip
+        rows: dict[bool, list[tuple[float, float]]] = {True: [], False: []}
+        for t in json.loads((run / "trials.json").read_text()):
+            nodes = [g["node"] for g in t["diagnosis"]["goal_nodes"]]
+            goal = truth[nodes[0]] if args.control else goals[t["episode"]]
+            r, me, mt = fits[part[nodes[0]]]
+            near = 1e-9 if args.control else radius  # the control: the best node alone
+            xy = r @ (goal_place(pose, part, nodes, near, rule)[:2] - me) + mt
+            end = np.asarray(t["trajectory"][-1][:2])
+            rows[t["success"]].append((np.hypot(*(xy - goal[:2])), np.hypot(*(end - xy))))
+        print(f"{run} (rule {rule}, place_m {radius}{', control' if args.control else ''}):")
+        for ok, label in ((True, "successes"), (False, "failures")):
+            a = np.asarray(rows[ok]).reshape(-1, 2)
+            if len(a):
+                off5, off3 = int(np.sum(a[:, 0] > 0.5)), int(np.sum(a[:, 0] > 0.3))
+                print(f"  {label:<10} {len(a):4d}: place m median {np.median(a[:, 0]):.2f}, "
+                      f"> 0.5 m {off5}, > 0.3 m {off3}; "
+                      f"end to place m median {np.median(a[:, 1]):.2f}")  # fmt: skip
+
+
+if __name__ == "__main__":
+    main()
