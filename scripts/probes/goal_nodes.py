@@ -79,6 +79,22 @@ def draw_goals(world, args: argparse.Namespace, poses: np.ndarray) -> list[tuple
     return goal_poses(world, rng, args.n, avoid, 0.5)
 
 
+def probe_agent(checkpoint: Path, cfg: NavConfig | None = None) -> tuple:
+    """(system, the nav agent with ``cfg`` (the defaults), its dataset's folder, its catalog,
+    (F, 3) float64 recorded poses: for diagnosis only)."""
+    system = load_system(checkpoint)
+    cfg = cfg or NavConfig()
+    agent = make_nav_agent(system, checkpoint, cfg)
+    folder = data_folder(checkpoint, cfg)
+    cat = load_catalog(folder)
+    return system, agent, folder, cat, np.asarray(cat.pose, np.float64)
+
+
+def goal_kind(args: argparse.Namespace) -> str:
+    """What the goals are, for a probe's first line."""
+    return "exploration frames' poses (positive control)" if args.at_frames else "random poses"
+
+
 def goal_view(agent, world, goal: tuple) -> np.ndarray:
     """(D,) the agent's unit features of the view rendered at ``goal``."""
     view = world.camera.render(*goal)

@@ -39,18 +39,15 @@ import cv2
 import numpy as np
 
 from vaimitate.config import EvalConfig, NavConfig
-from vaimitate.data.frames import MemoryFrames, load_catalog
-from vaimitate.learn.fit import load_system
+from vaimitate.data.frames import MemoryFrames
 from vaimitate.navigate.diagnosis import pose_error
 from vaimitate.navigate.goal import goal_scores
-from vaimitate.navigate.nav_build import data_folder, make_nav_agent
-from vaimitate.navigate.trials import wilson
 from vaimitate.sim.camera import to_model_view
 from vaimitate.sim.world import world_from_description
 
 sys.path.insert(0, str(Path(__file__).parent))
-from goal_nodes import draw_goals, goal_parser  # noqa: E402
-from goal_place import align  # noqa: E402
+from goal_nodes import draw_goals, goal_kind, goal_parser, probe_agent  # noqa: E402
+from goal_place import map_fits, order_counts, print_counts  # noqa: E402
 
 PATCH = 6
 """side of the patches each view is normalised in (42 = 7 patches)"""
@@ -100,19 +97,11 @@ def main() -> None:
     ap.add_argument("--shift", type=int, default=4)
     ap.add_argument("--montage", type=Path, default=None)
     args = ap.parse_args()
-    system = load_system(args.checkpoint)
     cfg, ecfg = NavConfig(), EvalConfig()
-    agent = make_nav_agent(system, args.checkpoint, cfg)
-    folder = data_folder(args.checkpoint, cfg)
-    cat = load_catalog(folder)
+    system, agent, folder, cat, truth = probe_agent(args.checkpoint, cfg)
     frames = MemoryFrames(cat, folder / ".cache").array
-    truth = np.asarray(cat.pose, np.float64)
     pose, part = agent.map_pose, agent.map_part
-    fits = {}
-    for p in np.unique(part):
-        on = np.flatnonzero(part == p)
-        if len(on) >= 100:
-            fits[p] = align(pose[on, :2], truth[on, :2])
+    fits = map_fits(pose, part, truth)
     counts: dict[str, np.ndarray] = {}
     rows, wall = [], {True: [], False: []}  # wall distance of goals whose place is off / not
     with world_from_description(system.env) as world:
@@ -126,19 +115,12 @@ def main() -> None:
             d = pixel_distance(patch_normalise(grey), patch_normalise(frames[found]), args.shift)
             g = np.asarray(goal, np.float64)
             for name, order in orders(found, d).items():
-                m, deg = pose_error(truth[order[:5]], g)
-                ok = (m <= ecfg.success_m) & (deg <= ecfg.success_deg)
-                top = order[:5][part[order[:5]] == part[order[0]]]
-                far = True
-                if part[order[0]] in fits:
-                    r, me, mt = fits[part[order[0]]]
-                    xy = r @ (np.median(pose[top, :2], 0) - me) + mt
-                    far = bool(np.hypot(*(xy - g[:2])) > ecfg.success_m)
-                counts.setdefault(name, np.zeros(4, int))
-                counts[name] += [ok[0], ok.any(), ok.all(), far]
+                row = order_counts(order, truth, g, pose, part, fits, ecfg)
+                counts[name] = counts.get(name, 0) + row
+                first_in, far = bool(row[0]), bool(row[3])
                 if name == "default":
                     wall[far].append(min(hx - abs(g[0]), hy - abs(g[1])))
-                    if args.montage and not ok[0] and len(rows) < 12:
+                    if args.montage and not first_in and len(rows) < 12:
                         m_all, deg_all = pose_error(truth, g)
                         near = np.flatnonzero((m_all <= 0.15) & (deg_all <= 10))
                         best = near[np.argmin(m_all[near])] if len(near) else order[0]
@@ -147,13 +129,9 @@ def main() -> None:
     if rows:
         img = np.concatenate(rows, 0)
         cv2.imwrite(str(args.montage), cv2.resize(img, None, fx=2, fy=2, interpolation=0))
-    kind = "exploration frames' poses (positive control)" if args.at_frames else "random poses"
+    kind = goal_kind(args)
     print(f"{args.checkpoint}: {n} goals at {kind}, seed {args.seed}, shift {args.shift}")
-    head = ("first in", "any of 5 in", "all 5 in", "place > 0.5 m")
-    print(f"{'rule':<20}" + "".join(f"{h:>22}" for h in head))
-    for name, row in counts.items():
-        cells = [f"{c:4d}/{n} [{wilson(c, n)[0]:.2f}, {wilson(c, n)[1]:.2f}]" for c in row]
-        print(f"{name:<20}" + "".join(f"{c:>22}" for c in cells))
+    print_counts("rule", 20, counts, n)
     for far, label in ((True, "over 0.5 m off"), (False, "within 0.5 m")):
         w = np.asarray(wall[far])
         if len(w):

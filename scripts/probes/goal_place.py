@@ -48,12 +48,14 @@ import numpy as np
 from vaimitate.config import NavConfig
 from vaimitate.data.frames import load_catalog
 from vaimitate.learn.fit import load_system
+from vaimitate.navigate.diagnosis import pose_error
 from vaimitate.navigate.goal import attach_goal, goal_scores
 from vaimitate.navigate.nav_build import data_folder, make_nav_agent
+from vaimitate.navigate.trials import wilson
 from vaimitate.sim.world import world_from_description
 
 sys.path.insert(0, str(Path(__file__).parent))
-from goal_nodes import draw_goals, goal_parser, goal_view  # noqa: E402
+from goal_nodes import draw_goals, goal_kind, goal_parser, goal_view  # noqa: E402
 
 
 def align(est: np.ndarray, true: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -63,6 +65,41 @@ def align(est: np.ndarray, true: np.ndarray) -> tuple[np.ndarray, np.ndarray, np
     d = np.sign(np.linalg.det(u @ vt))  # a rotation, not a reflection
     r = (u @ np.diag([1.0, d]) @ vt).T
     return r, me, mt
+
+
+def map_fits(pose: np.ndarray, part: np.ndarray, truth: np.ndarray, least: int = 100) -> dict:
+    """pose: (F, 3) the map, part: (F,) its parts, truth: (F, 3) recorded poses -> {part: its
+    rigid fit into the room (``align``)}, for the parts of at least ``least`` frames."""
+    out = {}
+    for p in np.unique(part):
+        on = np.flatnonzero(part == p)
+        if len(on) >= least:
+            out[p] = align(pose[on, :2], truth[on, :2])
+    return out
+
+
+def order_counts(order, truth, goal, pose, part, fits, ecfg) -> np.ndarray:
+    """order: (K,) candidates best first -> (4,) int: its first node in the success region,
+    any of its first 5, all of them, and the median of the first 5 on the map (those on the
+    first one's part) more than ``success_m`` from the goal in the room (1 where unfit)."""
+    m, deg = pose_error(truth[order[:5]], goal)
+    ok = (m <= ecfg.success_m) & (deg <= ecfg.success_deg)
+    top = order[:5][part[order[:5]] == part[order[0]]]
+    far = True
+    if part[order[0]] in fits:
+        r, me, mt = fits[part[order[0]]]
+        xy = r @ (np.median(pose[top, :2], 0) - me) + mt
+        far = bool(np.hypot(*(xy - goal[:2])) > ecfg.success_m)
+    return np.array([ok[0], ok.any(), ok.all(), far], int)
+
+
+def print_counts(label: str, width: int, counts: dict[str, np.ndarray], n: int) -> None:
+    """The table of ``order_counts`` summed over n goals, with Wilson intervals."""
+    head = ("first in", "any of 5 in", "all 5 in", "place > 0.5 m")
+    print(f"{label:<{width}}" + "".join(f"{h:>22}" for h in head))
+    for name, row in counts.items():
+        cells = [f"{c:4d}/{n} [{wilson(c, n)[0]:.2f}, {wilson(c, n)[1]:.2f}]" for c in row]
+        print(f"{name:<{width}}" + "".join(f"{c:>22}" for c in cells))
 
 
 def rules(pose: np.ndarray, nodes: np.ndarray) -> dict[str, np.ndarray]:
@@ -114,16 +151,13 @@ def main() -> None:
     sc, u, graph = agent.scorer, agent.u, agent.memory
     pose, part = agent.map_pose, agent.map_part
     truth = np.asarray(load_catalog(data_folder(args.checkpoint, cfg)).pose, np.float64)
-    fits = {}
-    for p in np.unique(part):
+    fits = map_fits(pose, part, truth)
+    for p, (r, me, mt) in fits.items():
         on = np.flatnonzero(part == p)
-        if len(on) >= 100:
-            r, me, mt = align(pose[on, :2], truth[on, :2])
-            fits[p] = (r, me, mt)
-            if len(on) > len(part) / 2:
-                res = np.hypot(*((pose[on, :2] - me) @ r.T + mt - truth[on, :2]).T)
-                print(f"map: largest part {len(on)} frames, alignment residual median "
-                      f"{np.median(res):.3f} m, p90 {np.quantile(res, 0.9):.3f} m")  # fmt: skip
+        if len(on) > len(part) / 2:
+            res = np.hypot(*((pose[on, :2] - me) @ r.T + mt - truth[on, :2]).T)
+            print(f"map: largest part {len(on)} frames, alignment residual median "
+                  f"{np.median(res):.3f} m, p90 {np.quantile(res, 0.9):.3f} m")  # fmt: skip
     errors: dict[str, list[float]] = {}
     skipped = 0
     with world_from_description(system.env) as world:
@@ -141,7 +175,7 @@ def main() -> None:
             for name, xy in places.items():
                 world_xy = r @ (xy - me) + mt
                 errors.setdefault(name, []).append(float(np.hypot(*(world_xy - goal[:2]))))
-    kind = "exploration frames' poses (positive control)" if args.at_frames else "random poses"
+    kind = goal_kind(args)
     print(f"{args.checkpoint}: {len(goals)} goals at {kind}, seed {args.seed}, "
           f"map_check={check}, max_closures={args.max_closures}, "
           f"{skipped} on a small part skipped")  # fmt: skip

@@ -36,20 +36,17 @@ from pathlib import Path
 import numpy as np
 
 from vaimitate.config import EvalConfig, NavConfig
-from vaimitate.data.frames import load_catalog
-from vaimitate.learn.fit import load_system
 from vaimitate.learn.odometry import env_steps
 from vaimitate.navigate.goal import attach_goal
 from vaimitate.navigate.map_home import goal_place
-from vaimitate.navigate.nav_build import data_folder, make_nav_agent
 from vaimitate.navigate.trials import wilson
 from vaimitate.sim.camera import to_model_view
 from vaimitate.sim.world import world_from_description
 
 sys.path.insert(0, str(Path(__file__).parent))
-from goal_nodes import draw_goals, goal_parser, goal_view  # noqa: E402
+from goal_nodes import draw_goals, goal_kind, goal_parser, goal_view, probe_agent  # noqa: E402
 from goal_pixels import patch_normalise, pixel_distance  # noqa: E402
-from goal_place import align  # noqa: E402
+from goal_place import map_fits  # noqa: E402
 
 
 def places(pose: np.ndarray, nodes: np.ndarray, place_m: float) -> list[list[int]]:
@@ -69,18 +66,11 @@ def main() -> None:
     ap = goal_parser(__doc__)
     ap.add_argument("--place-m", type=float, default=0.3)
     args = ap.parse_args()
-    system = load_system(args.checkpoint)
     cfg, ecfg = NavConfig(), EvalConfig()
-    agent = make_nav_agent(system, args.checkpoint, cfg)
+    system, agent, _, _, truth = probe_agent(args.checkpoint, cfg)
     sc, u = agent.scorer, agent.u
-    cat = load_catalog(data_folder(args.checkpoint, cfg))
-    truth = np.asarray(cat.pose, np.float64)
     pose, part = agent.map_pose, agent.map_part
-    fits = {}
-    for p in np.unique(part):
-        on = np.flatnonzero(part == p)
-        if len(on) >= 100:
-            fits[p] = align(pose[on, :2], truth[on, :2])
+    fits = map_fits(pose, part, truth)
     rng = np.random.default_rng([args.seed, 0x5EE])
     turn = math.radians(env_steps(system.env)[1])
     rules = ("default place", "first node's place", "first place's mean", "hedge", "head", "pixels")
@@ -131,7 +121,7 @@ def main() -> None:
                     best["pixels"] = (pix, xy)
             for key, (_, xy) in best.items():
                 hits[key] += inside(xy)
-    kind = "exploration frames' poses (positive control)" if args.at_frames else "random poses"
+    kind = goal_kind(args)
     print(f"{args.checkpoint}: {args.n} goals at {kind}, seed {args.seed}; places "
           f"{args.place_m} m apart: {ambiguous} goals with two or more, "
           f"{unambiguous} with one")  # fmt: skip

@@ -39,20 +39,15 @@ import torch.nn.functional as F
 
 from vaimitate.config import EvalConfig, NavConfig
 from vaimitate.data.datamodule import segment_spans, split_segments
-from vaimitate.data.frames import load_catalog
-from vaimitate.learn.fit import load_system
 from vaimitate.learn.reach import Frames, reach_pairs
 from vaimitate.learn.reach_stage import load_heads
-from vaimitate.navigate.diagnosis import pose_error
 from vaimitate.navigate.goal import attach_goal
-from vaimitate.navigate.nav_build import data_folder, make_nav_agent
 from vaimitate.navigate.scores import HeadScore
-from vaimitate.navigate.trials import wilson
 from vaimitate.sim.world import world_from_description
 
 sys.path.insert(0, str(Path(__file__).parent))
-from goal_nodes import draw_goals, goal_parser, goal_view  # noqa: E402
-from goal_place import align  # noqa: E402
+from goal_nodes import draw_goals, goal_kind, goal_parser, goal_view, probe_agent  # noqa: E402
+from goal_place import map_fits, order_counts, print_counts  # noqa: E402
 
 NEAR, FAR = 0, 3
 """the head's bins a mined pair is labelled with"""
@@ -115,12 +110,8 @@ def main() -> None:
     ap.add_argument("--far-m", type=float, default=0.5)
     ap.add_argument("--mined", choices=("both", "beside"), default="both")
     args = ap.parse_args()
-    system = load_system(args.checkpoint)
     cfg, ecfg = NavConfig(), EvalConfig()
-    agent = make_nav_agent(system, args.checkpoint, cfg)
-    folder = data_folder(args.checkpoint, cfg)
-    cat = load_catalog(folder)
-    truth = np.asarray(cat.pose, np.float64)
+    system, agent, _, cat, truth = probe_agent(args.checkpoint, cfg)
     pose, part, u = agent.map_pose, agent.map_part, agent.u
     heads = agent.scorer.heads
     rcfg = load_heads(torch.load(args.checkpoint, map_location="cpu", weights_only=False),
@@ -134,11 +125,7 @@ def main() -> None:
         "the checkpoint's head": agent.scorer,
         "fine-tuned on mined pairs": HeadScore(system, new),
     }
-    fits = {}
-    for p in np.unique(part):
-        on = np.flatnonzero(part == p)
-        if len(on) >= 100:
-            fits[p] = align(pose[on, :2], truth[on, :2])
+    fits = map_fits(pose, part, truth)
     counts: dict[str, np.ndarray] = {}
     with world_from_description(system.env) as world:
         goals = draw_goals(world, args, truth)
@@ -147,26 +134,14 @@ def main() -> None:
             g = np.asarray(goal, np.float64)
             for name, sc in scorers.items():
                 nodes = np.asarray(attach_goal(sc, u, agent.memory, ug, cfg))
-                m, deg = pose_error(truth[nodes], g)
-                ok = (m <= ecfg.success_m) & (deg <= ecfg.success_deg)
-                top = nodes[part[nodes] == part[nodes[0]]]
-                far = True
-                if part[nodes[0]] in fits:
-                    r, me, mt = fits[part[nodes[0]]]
-                    xy = r @ (np.median(pose[top, :2], 0) - me) + mt
-                    far = bool(np.hypot(*(xy - g[:2])) > ecfg.success_m)
-                counts.setdefault(name, np.zeros(4, int))
-                counts[name] += [ok[0], ok.any(), ok.all(), far]
+                row = order_counts(nodes, truth, g, pose, part, fits, ecfg)
+                counts[name] = counts.get(name, 0) + row
     n = len(goals)
-    kind = "exploration frames' poses (positive control)" if args.at_frames else "random poses"
+    kind = goal_kind(args)
     print(f"{args.checkpoint}: {n} goals at {kind}, seed {args.seed}; fine-tune {args.steps} "
           f"steps of {args.batch} pairs in {took:.0f} s, mined {seen[0]} same-place and "
           f"{seen[1]} beside pairs")  # fmt: skip
-    head = ("first in", "any of 5 in", "all 5 in", "place > 0.5 m")
-    print(f"{'head':<28}" + "".join(f"{h:>22}" for h in head))
-    for name, row in counts.items():
-        cells = [f"{c:4d}/{n} [{wilson(c, n)[0]:.2f}, {wilson(c, n)[1]:.2f}]" for c in row]
-        print(f"{name:<28}" + "".join(f"{c:>22}" for c in cells))
+    print_counts("head", 28, counts, n)
 
 
 if __name__ == "__main__":

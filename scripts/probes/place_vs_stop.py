@@ -29,14 +29,11 @@ from pathlib import Path
 
 import numpy as np
 
-from vaimitate.config import NavConfig
-from vaimitate.data.frames import load_catalog
-from vaimitate.learn.fit import load_system
 from vaimitate.navigate.map_home import goal_place
-from vaimitate.navigate.nav_build import data_folder, make_nav_agent
 
 sys.path.insert(0, str(Path(__file__).parent))
-from goal_place import align  # noqa: E402
+from goal_nodes import probe_agent  # noqa: E402
+from goal_place import map_fits  # noqa: E402
 
 
 def main() -> None:
@@ -49,12 +46,9 @@ def main() -> None:
     args = ap.parse_args()
     rules = args.rule * len(args.runs) if len(args.rule) == 1 else args.rule
     radii = args.place_m * len(args.runs) if len(args.place_m) == 1 else args.place_m
-    system = load_system(args.checkpoint)
-    cfg = NavConfig()
-    agent = make_nav_agent(system, args.checkpoint, cfg)
-    truth = np.asarray(load_catalog(data_folder(args.checkpoint, cfg)).pose, np.float64)
+    _, agent, _, _, truth = probe_agent(args.checkpoint)
     pose, part = agent.map_pose, agent.map_part
-    fits = {p: align(pose[part == p, :2], truth[part == p, :2]) for p in np.unique(part)}
+    fits = map_fits(pose, part, truth, least=1)
     for run, rule, radius in zip(args.runs, rules, radii, strict=True):
         goals = {e["name"]: np.asarray(e["goal"]) for e in
                  json.loads((run / "summary.json").read_text())["episodes"]}  # fmt: skip
