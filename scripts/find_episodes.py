@@ -16,6 +16,12 @@ away whose view shares no landmark with the goal's. Prints YAML for configs/eval
     .venv/bin/python scripts/find_episodes.py --n 16 --seed 97 --avoid default --avoid extended \
         --avoid-loose dev --avoid-loose dev2 --avoid-loose dev3 --avoid-loose-m 0.15 \
         --min-separation 0.5
+    # dev-walls.yaml (round 21): a tuning file of goals within 0.5 m of a wall, where the
+    # room's textures repeat and most of the stack's failures fall; 0.5 m from the reported
+    # files' starts and goals, 0.15 m from the tuning and held-out files'
+    .venv/bin/python scripts/find_episodes.py --n 12 --seed 131 --goal-wall 0.5 --avoid default \
+        --avoid extended --avoid-loose dev --avoid-loose dev2 --avoid-loose dev3 \
+        --avoid-loose holdout --avoid-loose-m 0.15 --min-separation 0.5
     # near.yaml: 5-15 actions, the goal may be in view
     .venv/bin/python scripts/find_episodes.py --n 10 --seed 5 --min-path 5 --max-path 15 \
         --overlap allow --distance 0.3 1.2 --facing any
@@ -48,6 +54,10 @@ def main() -> None:
     ap.add_argument("--min-path", type=int, default=EvalConfig.min_path)
     ap.add_argument("--max-path", type=int, default=EvalConfig.max_path)
     ap.add_argument("--overlap", choices=("forbid", "allow"), default="forbid")
+    ap.add_argument("--tries", type=int, default=5000, help="candidate episodes to draw")
+    ap.add_argument(
+        "--goal-wall", type=float, default=0.0, help="goals within this many metres of a wall"
+    )
     ap.add_argument("--distance", type=float, nargs=2, default=(1.0, 2.5), help="start-goal m")
     ap.add_argument(
         "--facing", choices=("away", "any"), default="away", help="start heading vs the goal"
@@ -73,10 +83,12 @@ def main() -> None:
     rng = np.random.default_rng(args.seed)
     found: list[Episode] = []
     with World(EnvConfig(room=args.room)) as world:
-        tries = 0
-        while len(found) < args.n and tries < 5000:
-            tries += 1
+        tries, hx, hy = 0, *world.room.half
+        while len(found) < args.n and tries < args.tries:
             goal = world.random_free_pose(rng)
+            if args.goal_wall > 0 and min(hx - abs(goal[0]), hy - abs(goal[1])) > args.goal_wall:
+                continue  # not a try: about one free pose in seven is this near a wall
+            tries += 1
             d = rng.uniform(*args.distance)
             ang = rng.uniform(-math.pi, math.pi)
             sx, sy = goal[0] + d * math.cos(ang), goal[1] + d * math.sin(ang)
