@@ -77,8 +77,9 @@ def test_every_episodes_file_passes_its_checks(world: World, name: str, least: i
         "dev-walls": [("default", 0.5), ("extended", 0.5)]
         + [(f, 0.15) for f in ("dev", "dev2", "dev3", "holdout")],
     }[name]
-    if name == "dev-walls":  # the file's point: every goal near a wall (room half 3.0 x 3.0)
-        assert all(min(3.0 - abs(ep.goal[0]), 3.0 - abs(ep.goal[1])) <= 0.5 for ep in eps)
+    if name == "dev-walls":  # the file's point: every goal near a wall
+        hx, hy = world.room.half
+        assert all(min(hx - abs(ep.goal[0]), hy - abs(ep.goal[1])) <= 0.5 for ep in eps)
     taken = [(*p[:2], m) for o, m in others for e in load_episodes(o)[1] for p in (e.start, e.goal)]
     for ep in eps:
         for x, y, _ in (ep.start, ep.goal):

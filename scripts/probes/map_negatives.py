@@ -39,6 +39,7 @@ import torch.nn.functional as F
 
 from vaimitate.config import EvalConfig, NavConfig
 from vaimitate.data.datamodule import segment_spans, split_segments
+from vaimitate.learn.odometry import relative
 from vaimitate.learn.reach import Frames, reach_pairs
 from vaimitate.learn.reach_stage import load_heads
 from vaimitate.navigate.goal import attach_goal
@@ -53,14 +54,6 @@ NEAR, FAR = 0, 3
 """the head's bins a mined pair is labelled with"""
 
 
-def map_offsets(pose: np.ndarray, pairs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """pose: (F, 3) map poses, pairs: (n, 2) -> (n,) metres and (n,) degrees apart."""
-    a, b = pose[pairs[:, 0]], pose[pairs[:, 1]]
-    m = np.hypot(*(a[:, :2] - b[:, :2]).T)
-    deg = np.degrees(np.abs((a[:, 2] - b[:, 2] + np.pi) % (2 * np.pi) - np.pi))
-    return m, deg
-
-
 def mine(u: np.ndarray, pose, part, anchors, k: int, args) -> tuple[np.ndarray, np.ndarray]:
     """anchors: (A,) frames -> (n, 2) mined pairs and (n,) labels (NEAR or FAR): each anchor's
     k nearest frames in the embedding, labelled by the map where it is sure."""
@@ -68,14 +61,14 @@ def mine(u: np.ndarray, pose, part, anchors, k: int, args) -> tuple[np.ndarray, 
     nn = sim.topk(k + 1, dim=1).indices[:, 1:].numpy()  # the frame itself is first
     pairs = np.stack([np.repeat(anchors, k), nn.reshape(-1)], 1)
     pairs = pairs[part[pairs[:, 0]] == part[pairs[:, 1]]]
-    m, deg = map_offsets(pose, pairs)
+    m, deg = relative(pose, pairs)  # on the map's poses: no pose is read
     near = (m <= args.near_m) & (deg <= args.near_deg)
     far = (m >= args.far_m) & (m <= 1.5) & (deg <= 45.0)
     keep = (near | far) if args.mined == "both" else far
     return pairs[keep], np.where(near[keep], NEAR, FAR)
 
 
-def fine_tune(heads, u: np.ndarray, cat, spans, pose, part, args, cfg) -> tuple:
+def fine_tune(heads, u: np.ndarray, spans, pose, part, args, cfg) -> tuple:
     """A copy of ``heads`` with its reach head trained ``args.steps`` more batches -> (heads,
     the mined pairs' label counts)."""
     new = copy.deepcopy(heads)
@@ -119,7 +112,7 @@ def main() -> None:
     spans = segment_spans(cat)
     train, _ = split_segments(len(spans), system.cfg.val_fraction, system.cfg.seed)
     start = time.perf_counter()
-    new, seen = fine_tune(heads, u, cat, spans[train], pose, part, args, rcfg)
+    new, seen = fine_tune(heads, u, spans[train], pose, part, args, rcfg)
     took = time.perf_counter() - start
     scorers = {
         "the checkpoint's head": agent.scorer,

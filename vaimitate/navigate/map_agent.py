@@ -19,7 +19,7 @@ import numpy as np
 from vaimitate.navigate.macro_agent import MacroNavAgent
 from vaimitate.navigate.macros import FORWARD
 from vaimitate.navigate.map_drive import FreeSpace, Lattice, MapFixes
-from vaimitate.navigate.map_home import Moves, OptPose, goal_place
+from vaimitate.navigate.map_home import Moves, OptPose, goal_place_for
 
 
 class MapNavAgent(MacroNavAgent):
@@ -39,7 +39,7 @@ class MapNavAgent(MacroNavAgent):
         self.part = int(part[self.goal_nodes[0]])
         space = FreeSpace(pose[part == self.part, :2], cfg.drive_free_m)
         self.lattice = Lattice(space, self.step_m, self.turn_deg, cfg.drive_clear_m)
-        self.goal = goal_place(pose, part, self.goal_nodes, cfg.goal_place_m, cfg.goal_place)
+        self.goal = goal_place_for(pose, part, self.goal_nodes, cfg)
         self.values = self._values()
 
     def _act_on(self, u: np.ndarray) -> int:

@@ -70,6 +70,14 @@ def goal_place(
     return np.r_[where, pose[nodes[0], 2]]
 
 
+def goal_place_for(
+    pose: np.ndarray, part: np.ndarray, goal_nodes: list[int], cfg: NavConfig
+) -> np.ndarray:
+    """``goal_place`` under the agent's ``nav.goal_place_m`` and ``nav.goal_place``: the one
+    call the drive, homing, arrival and the veto share, so that they agree on the place."""
+    return goal_place(pose, part, goal_nodes, cfg.goal_place_m, cfg.goal_place)
+
+
 def homing_moves(
     est: np.ndarray,
     goal: np.ndarray,
@@ -159,8 +167,7 @@ def plan_home(
     if (arriving and cfg.arrive_m <= 0) or part[node] != part[goal_nodes[0]]:
         return None
     k = cfg.arrive_goal_k if arriving else 0
-    nodes = goal_nodes[:k] if k > 0 else goal_nodes
-    goal = goal_place(pose, part, nodes, cfg.goal_place_m, cfg.goal_place)
+    goal = goal_place_for(pose, part, goal_nodes[:k] if k > 0 else goal_nodes, cfg)
     at = pose[node] if at is None else at
     dist = float(np.hypot(*(goal[:2] - at[:2])))
     start = pose[node] if start is None else start

@@ -31,7 +31,14 @@ import numpy as np
 
 from vaimitate.learn.odometry import FORWARD
 from vaimitate.navigate.agents import STOP
-from vaimitate.navigate.map_home import Moves, OptPose, carry, goal_place, mean_pose, plan_home
+from vaimitate.navigate.map_home import (
+    Moves,
+    OptPose,
+    carry,
+    goal_place_for,
+    mean_pose,
+    plan_home,
+)
 
 STOP_SCORES = ("near", "reach")
 """nav.stop_score -> the index in ``goal_p``"""
@@ -68,7 +75,7 @@ class Stopping:
         node, p = self._best(u)
         if p < cfg.arrive_p or part[node] != part[self.goal_nodes[0]]:
             return False
-        goal = goal_place(pose, part, self.goal_nodes, cfg.goal_place_m, cfg.goal_place)
+        goal = goal_place_for(pose, part, self.goal_nodes, cfg)
         self.vetoed = bool(np.hypot(*(goal[:2] - pose[node, :2])) > cfg.map_veto_m)
         return self.vetoed
 
