@@ -53,6 +53,7 @@ def main() -> None:
         goals = {e["name"]: np.asarray(e["goal"]) for e in
                  json.loads((run / "summary.json").read_text())["episodes"]}  # fmt: skip
         rows: dict[bool, list[tuple[float, float]]] = {True: [], False: []}
+        axes: dict[bool, list[tuple[float, float]]] = {True: [], False: []}
         for t in json.loads((run / "trials.json").read_text()):
             nodes = [g["node"] for g in t["diagnosis"]["goal_nodes"]]
             goal = truth[nodes[0]] if args.control else goals[t["episode"]]
@@ -61,6 +62,7 @@ def main() -> None:
             xy = r @ (goal_place(pose, part, nodes, near, rule)[:2] - me) + mt
             end = np.asarray(t["trajectory"][-1][:2])
             rows[t["success"]].append((np.hypot(*(xy - goal[:2])), np.hypot(*(end - xy))))
+            axes[t["success"]].append(in_goal_frame(xy - goal[:2], goal[2]))
         print(f"{run} (rule {rule}, place_m {radius}{', control' if args.control else ''}):")
         for ok, label in ((True, "successes"), (False, "failures")):
             a = np.asarray(rows[ok]).reshape(-1, 2)
@@ -69,6 +71,17 @@ def main() -> None:
                 print(f"  {label:<10} {len(a):4d}: place m median {np.median(a[:, 0]):.2f}, "
                       f"> 0.5 m {off5}, > 0.3 m {off3}; "
                       f"end to place m median {np.median(a[:, 1]):.2f}")  # fmt: skip
+                b = np.asarray(axes[ok])
+                print(f"  {'':<10}       place off along the goal's heading (+ ahead) median "
+                      f"{np.median(b[:, 0]):+.2f}, across |median| {np.median(np.abs(b[:, 1])):.2f}; "
+                      f"behind by > 0.2 m {int(np.sum(b[:, 0] < -0.2))}, "
+                      f"ahead by > 0.2 m {int(np.sum(b[:, 0] > 0.2))}")  # fmt: skip
+
+
+def in_goal_frame(d: np.ndarray, heading: float) -> tuple[float, float]:
+    """A room-frame offset (2,) as (along the goal's heading, to its left), in metres."""
+    c, s = np.cos(heading), np.sin(heading)
+    return float(c * d[0] + s * d[1]), float(-s * d[0] + c * d[1])
 
 
 if __name__ == "__main__":
