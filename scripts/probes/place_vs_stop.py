@@ -72,8 +72,9 @@ def main() -> None:
                       f"> 0.5 m {off5}, > 0.3 m {off3}; "
                       f"end to place m median {np.median(a[:, 1]):.2f}")  # fmt: skip
                 b = np.asarray(axes[ok])
+                along, across = np.median(b[:, 0]), np.median(np.abs(b[:, 1]))
                 print(f"  {'':<10}       place off along the goal's heading (+ ahead) median "
-                      f"{np.median(b[:, 0]):+.2f}, across |median| {np.median(np.abs(b[:, 1])):.2f}; "
+                      f"{along:+.2f}, across |median| {across:.2f}; "
                       f"behind by > 0.2 m {int(np.sum(b[:, 0] < -0.2))}, "
                       f"ahead by > 0.2 m {int(np.sum(b[:, 0] > 0.2))}")  # fmt: skip
 
