@@ -14,6 +14,7 @@ from vaimitate.navigate.agents import STOP
 from vaimitate.navigate.map_home import (
     FORWARD,
     LEFT,
+    MOST_MOVES,
     RIGHT,
     carry,
     dead_reckon,
@@ -39,6 +40,26 @@ def test_homing_drives_to_the_goal_then_turns_to_its_heading() -> None:
         [LEFT] * 6 + [FORWARD] * 5
     )
     assert homing_moves(np.zeros(3), np.array([0.05, 0.0, 0.1]), 0.1, 15.0, tol=0.2) == []
+
+
+def test_homing_under_half_a_step_ends_at_the_nearest_point_and_does_not_turn_back() -> None:
+    """A tolerance under half a forward step: the approach stops where the next step would not
+    get nearer (0.53 m ahead: five steps leave 0.03 m, a sixth would leave 0.07 m), instead of
+    overshooting and turning round; above half a step the guard never fires."""
+    goal = np.array([0.53, 0.0, 0.0])
+    assert homing_moves(np.zeros(3), goal, 0.1, 15.0, tol=0.01) == [FORWARD] * 5
+    assert homing_moves(np.zeros(3), goal, 0.1, 15.0, tol=0.05) == [FORWARD] * 5
+    assert homing_moves(np.zeros(3), goal, 0.1, 15.0, tol=0.2) == [FORWARD] * 4
+    # beside the line of travel: it turns toward the goal, then stops at the nearest point
+    side = homing_moves(np.zeros(3), np.array([0.3, 0.1, 0.0]), 0.1, 15.0, tol=0.01)
+    assert side.count(FORWARD) == 3 and len(side) <= 3 + 2 * 3 and side[-1] != FORWARD
+    rng = np.random.default_rng(0)
+    for _ in range(200):  # never the round-12 loop: a plan home within 0.6 m (12 turns to
+        # face the goal, 6 steps, 12 to its heading at most) ends inside MOST_MOVES
+        start = np.r_[rng.uniform(-1, 1, 2), rng.uniform(-math.pi, math.pi)]
+        r, a = rng.uniform(0, 0.6), rng.uniform(-math.pi, math.pi)
+        end = start + [r * math.cos(a), r * math.sin(a), rng.uniform(-math.pi, math.pi)]
+        assert len(homing_moves(start, end, 0.1, 15.0, tol=0.01)) < MOST_MOVES
 
 
 def test_the_goal_place_is_the_median_of_its_nodes_on_the_best_ones_map() -> None:

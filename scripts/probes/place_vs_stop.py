@@ -53,7 +53,7 @@ def main() -> None:
         goals = {e["name"]: np.asarray(e["goal"]) for e in
                  json.loads((run / "summary.json").read_text())["episodes"]}  # fmt: skip
         rows: dict[bool, list[tuple[float, float]]] = {True: [], False: []}
-        axes: dict[bool, list[tuple[float, float]]] = {True: [], False: []}
+        axes: dict[bool, list[tuple[float, ...]]] = {True: [], False: []}
         for t in json.loads((run / "trials.json").read_text()):
             nodes = [g["node"] for g in t["diagnosis"]["goal_nodes"]]
             goal = truth[nodes[0]] if args.control else goals[t["episode"]]
@@ -62,7 +62,9 @@ def main() -> None:
             xy = r @ (goal_place(pose, part, nodes, near, rule)[:2] - me) + mt
             end = np.asarray(t["trajectory"][-1][:2])
             rows[t["success"]].append((np.hypot(*(xy - goal[:2])), np.hypot(*(end - xy))))
-            axes[t["success"]].append(in_goal_frame(xy - goal[:2], goal[2]))
+            axes[t["success"]].append(
+                in_goal_frame(xy - goal[:2], goal[2]) + in_goal_frame(end - xy, goal[2])
+            )
         print(f"{run} (rule {rule}, place_m {radius}{', control' if args.control else ''}):")
         for ok, label in ((True, "successes"), (False, "failures")):
             a = np.asarray(rows[ok]).reshape(-1, 2)
@@ -77,6 +79,11 @@ def main() -> None:
                       f"{along:+.2f}, across |median| {across:.2f}; "
                       f"behind by > 0.2 m {int(np.sum(b[:, 0] < -0.2))}, "
                       f"ahead by > 0.2 m {int(np.sum(b[:, 0] > 0.2))}")  # fmt: skip
+                along, across = np.median(b[:, 2]), np.median(np.abs(b[:, 3]))
+                print(f"  {'':<10}       end off the place along the goal's heading median "
+                      f"{along:+.2f}, across |median| {across:.2f}; "
+                      f"short by > 0.1 m {int(np.sum(b[:, 2] < -0.1))}, "
+                      f"past by > 0.1 m {int(np.sum(b[:, 2] > 0.1))}")  # fmt: skip
 
 
 def in_goal_frame(d: np.ndarray, heading: float) -> tuple[float, float]:

@@ -89,18 +89,27 @@ def homing_moves(
     """est, goal: (3,) [x, y, yaw] map poses -> the moves from ``est`` to within ``tol`` of the
     goal's position, then (``align``) to its heading within half a turn, at most
     ``MOST_MOVES``. Without the last turns the robot ends facing the way it drove, and on dev
-    that spoiled more stops than homing saved (scripts/probes/map_home.py)."""
+    that spoiled more stops than homing saved (scripts/probes/map_home.py). The approach ends
+    where no step gets nearer (within half a step, or the step the heading allows would not):
+    with a ``tol`` under half a step the robot would overshoot and turn back (round 12). A
+    ``tol`` over 0.51 steps (the default 0.2 m, steps of 0.1 m) ends the loop before either
+    test can fire, so nothing changes there."""
     x, y, yaw = (float(v) for v in est)
     turn = math.radians(turn_deg)
     moves: list[int] = []
-    while len(moves) < MOST_MOVES and math.hypot(goal[0] - x, goal[1] - y) > tol:
+    while len(moves) < MOST_MOVES and (d := math.hypot(goal[0] - x, goal[1] - y)) > tol:
+        if d <= step_m / 2:
+            break  # no step, whatever the heading, gets nearer: do not turn to face it
         bearing = wrap(math.atan2(goal[1] - y, goal[0] - x) - yaw)
         if abs(bearing) > turn / 2:
             moves.append(LEFT if bearing > 0 else RIGHT)
             yaw += turn if bearing > 0 else -turn
-        else:
-            moves.append(FORWARD)
-            x, y = x + step_m * math.cos(yaw), y + step_m * math.sin(yaw)
+            continue
+        nx, ny = x + step_m * math.cos(yaw), y + step_m * math.sin(yaw)
+        if math.hypot(goal[0] - nx, goal[1] - ny) >= d:
+            break  # the nearest this approach gets
+        moves.append(FORWARD)
+        x, y = nx, ny
     while align and len(moves) < MOST_MOVES and abs(wrap(goal[2] - yaw)) > turn / 2:
         left = wrap(goal[2] - yaw) > 0
         moves.append(LEFT if left else RIGHT)
