@@ -112,10 +112,11 @@ def test_the_agent_homes_on_the_map_before_it_stops(
     assert off.map_pose is None and on.map_pose is not None
     for agent in (off, on):
         agent.reset(view, np.random.default_rng(0))
-        # a map whose goal nodes sit 0.6 m ahead of the node the view matches, facing left
+        # a map whose goal nodes sit 0.4 m ahead of the node the view matches, facing left
+        # (the room blocks a step from 0.5 m on)
         n = len(agent.u)
         agent.map_pose, agent.map_part = np.zeros((n, 3)), np.zeros(n, np.int64)
-        agent.map_pose[agent.goal_nodes] = [0.6, 0.0, math.pi / 2]
+        agent.map_pose[agent.goal_nodes] = [0.4, 0.0, math.pi / 2]
         here = int(np.setdiff1d(np.arange(n), agent.goal_nodes)[0])
         agent._matched, agent._match = view, (np.array([here]), np.array([1.0]))
     assert off._stop(view) == STOP  # no homing when it is off
@@ -126,15 +127,16 @@ def test_the_agent_homes_on_the_map_before_it_stops(
         if blocked:
             on.bumped()
         moves.append(on.act(to_model_view(world.render()[None])[0]))
+    # to the nearest point its steps reach (map_home_tol 0.05, under half a step), then turn
     assert moves[:-1] == [FORWARD] * 4 + [LEFT] * 6
     x, y, yaw = world.pose
-    assert math.hypot(x - 0.6, y) <= 0.2 + 1e-6 and abs(yaw - math.pi / 2) < 0.14
+    assert math.hypot(x - 0.4, y) <= 0.05 + 1e-6 and abs(yaw - math.pi / 2) < 0.14
 
 
 def test_arrival_homes_only_near_the_goals_place_on_its_part_of_the_map() -> None:
     pose = np.array([[0, 0, 0], [0.6, 0, 0], [0.62, 0.02, 0], [3, 0, 0], [0.6, 0, 0]], float)
     part = np.array([0, 0, 0, 0, 1])
-    cfg = NavConfig(arrive_m=0.7)
+    cfg = NavConfig(arrive_m=0.7, arrive_tol=0.2)  # round 9's tolerance: the steps below
     goal = [1, 2]  # their place: (0.61, 0.01), heading 0
     assert plan_home(pose, part, 0, goal, cfg, 0.1, 15.0, True) == [FORWARD] * 5  # 0.61 m
     assert plan_home(pose, part, 3, goal, cfg, 0.1, 15.0, True) is None  # 2.4 m away: drive on
@@ -159,8 +161,9 @@ def test_the_agent_homes_where_the_map_says_it_has_arrived(
     system = load_system(tiny_checkpoints["ours"])
     world.robot.set_pose(0.0, 0.0, 0.0)
     view = to_model_view(world.render()[None])[0]
-    # a stop rule that never passes: only the map can end the trial
-    cfg = NavConfig(map_home_max=0.0, arrive_m=0.7, stop_p=1.0)
+    # a stop rule that never passes: only the map can end the trial (round 9's tolerance; the
+    # room blocks a step from 0.5 m on)
+    cfg = NavConfig(map_home_max=0.0, arrive_m=0.7, stop_p=1.0, arrive_tol=0.2)
     agent = make_nav_agent(system, tiny_checkpoints["ours"], cfg)
     assert agent.map_pose is not None  # arrival needs the map without stop homing
     agent.reset(view, np.random.default_rng(0))
@@ -219,7 +222,7 @@ def test_arrival_waits_for_a_fix_its_dead_reckoning_confirms(
     system = load_system(tiny_checkpoints["ours"])
     world.robot.set_pose(0.0, 0.0, 0.0)
     view = to_model_view(world.render()[None])[0]
-    cfg = NavConfig(map_home_max=0.0, arrive_m=0.7, stop_p=1.0, arrive_confirm=3)
+    cfg = NavConfig(map_home_max=0.0, arrive_m=0.7, stop_p=1.0, arrive_confirm=3, arrive_tol=0.2)
     agent = make_nav_agent(system, tiny_checkpoints["ours"], cfg)
     n = len(agent.u)
 
@@ -255,13 +258,19 @@ def test_arrival_waits_for_a_fix_its_dead_reckoning_confirms(
         for _ in range(unsure):
             assert seen(far, False, p=0.1) is None
         assert (seen(b, False) is not None) is arrives
-    agent.cfg = NavConfig(map_home_max=0.0, arrive_m=0.7, stop_p=1.0)  # off: b arrives at once
+    # off: b arrives at once
+    agent.cfg = NavConfig(map_home_max=0.0, arrive_m=0.7, stop_p=1.0, arrive_tol=0.2)
     a, b, far = trial()
     assert seen(b, False) == [FORWARD] * 4
     # arrive_fuse: the homing starts from the mean of b's pose and the fix carried to it
     for fuse, ahead in ((False, 2), (True, 3)):
         agent.cfg = NavConfig(
-            map_home_max=0.0, arrive_m=0.7, stop_p=1.0, arrive_confirm=3, arrive_fuse=fuse
+            map_home_max=0.0,
+            arrive_m=0.7,
+            stop_p=1.0,
+            arrive_confirm=3,
+            arrive_fuse=fuse,
+            arrive_tol=0.2,
         )
         a, b, far = trial()
         agent.map_pose[b] = [0.3, 0.0, 0.0]  # a, carried 0.1 m ahead, lands 0.2 m short of b

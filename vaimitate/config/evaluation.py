@@ -125,8 +125,12 @@ class NavConfig:
     (pre-registered, out of sample; scripts/probes/map_home.py, docs/nav-study.md)"""
     map_home_min: float = 0.35
     """... and farther than this (nearer, the robot is probably inside the region already) ..."""
-    map_home_tol: float = 0.2
-    """... driving to within this of the goal's map position, then turning to its heading"""
+    map_home_tol: float = 0.05
+    """... driving to within this of the goal's map position (under half a forward step: to
+    the nearest point the steps reach), then turning to its heading. Round 22: 0.2 before; at
+    0.2 the robot ended short of the goal's place, and 0.05 with ``arrive_tol`` 0.05 passed its
+    registered test on the 660 tuning trials, 578 -> 585 (13 saved, 6 spoiled; +10 on
+    dev-walls, -3 on dev + dev2 + dev3; docs/nav-study.md)"""
     map_home_turn: bool = False
     """... and, nearer than ``map_home_min``, turn to the goal's heading before stopping"""
     map_veto_m: float = 1.0
@@ -149,9 +153,9 @@ class NavConfig:
     arrive_goal_k: int = 0
     """> 0: arrival takes the goal's place from its best this many nodes (their median
     position), both where it fires and where it homes; 0: all the goal's nodes, as round 9"""
-    arrive_tol: float = 0.2
+    arrive_tol: float = 0.05
     """arrival's homing drives to within this of the goal's place (``map_home_tol`` is the
-    stop's; 0.2 as round 9)"""
+    stop's; 0.05 since round 22, 0.2 as round 9 before)"""
     arrive_confirm: int = 0
     """> 0: arrival also asks for a confirming fix among the last this many views: one whose
     best node (P >= ``arrive_p``, the same part of the map), carried forward by the agent's own
