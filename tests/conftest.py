@@ -6,6 +6,7 @@ import dataclasses
 import shutil
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from vaimitate.config import CollectConfig, EnvConfig
@@ -20,6 +21,19 @@ def world() -> World:
     w = World(EnvConfig())
     yield w
     w.close()
+
+
+@pytest.fixture
+def blocked_pose(world: World) -> tuple[float, float, float]:
+    """A free pose of the default room whose forward move is blocked (facing a wall)."""
+    for x in np.linspace(-2.0, 2.0, 41):
+        for yaw in (0.0, np.pi / 2, np.pi, -np.pi / 2):
+            for y in np.linspace(-2.0, 2.0, 41):
+                if world.is_free(x, y, yaw):
+                    world.robot.set_pose(x, y, yaw)
+                    if world.step(0):  # forward
+                        return float(x), float(y), float(yaw)
+    raise AssertionError("no blocked pose found")
 
 
 @pytest.fixture(scope="session")

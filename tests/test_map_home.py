@@ -21,6 +21,7 @@ from vaimitate.navigate.map_home import (
     goal_place,
     homing_moves,
     plan_home,
+    turns_only,
 )
 from vaimitate.navigate.nav_build import make_nav_agent
 from vaimitate.sim.camera import to_model_view
@@ -40,6 +41,38 @@ def test_homing_drives_to_the_goal_then_turns_to_its_heading() -> None:
         [LEFT] * 6 + [FORWARD] * 5
     )
     assert homing_moves(np.zeros(3), np.array([0.05, 0.0, 0.1]), 0.1, 15.0, tol=0.2) == []
+
+
+def test_a_blocked_step_home_still_turns_the_robot_to_the_goals_heading(
+    world: World, tiny_checkpoints: dict[str, Path], blocked_pose: tuple[float, float, float]
+) -> None:
+    """Homing toward a goal place beyond a wall: the first forward move is blocked, so the
+    approach ends, but the robot still turns to the goal's heading before it STOPs (the plan's
+    net turn), where it used to stop facing the wall. The cap never cuts those turns."""
+    assert turns_only([FORWARD, LEFT, FORWARD, RIGHT, LEFT, LEFT]) == [LEFT, LEFT]
+    assert turns_only([RIGHT, FORWARD, RIGHT]) == [RIGHT, RIGHT] and turns_only([FORWARD]) == []
+    far = homing_moves(np.zeros(3), np.array([-3.0, 0.0, math.pi / 2]), 0.1, 15.0, tol=0.05)
+    assert len(far) > MOST_MOVES and far[-6:] == [RIGHT] * 6  # capped approach, full turns
+    system = load_system(tiny_checkpoints["ours"])
+    x, y, yaw = blocked_pose
+    world.robot.set_pose(x, y, yaw)
+    view = to_model_view(world.render()[None])[0]
+    cfg = NavConfig(execute="macro", map_home_max=1.0, arrive_m=0.0, map_veto_m=0.0)
+    agent = make_nav_agent(system, tiny_checkpoints["ours"], cfg)
+    agent.reset(view, np.random.default_rng(0))
+    n = len(agent.u)
+    here = int(np.setdiff1d(np.arange(n), agent.goal_nodes)[0])
+    agent.map_pose, agent.map_part = np.zeros((n, 3)), np.zeros(n, np.int64)
+    agent.map_pose[here] = [0.0, 0.0, 0.0]
+    agent.map_pose[agent.goal_nodes] = [0.5, 0.0, math.pi / 2]  # 0.5 m ahead, facing left
+    agent._matched, agent._match = view, (np.array([here]), np.array([1.0]))
+    moves = [agent._stop(view)]
+    while moves[-1] != STOP:
+        if world.step(moves[-1]):
+            agent.bumped()
+        moves.append(agent.act(to_model_view(world.render()[None])[0]))
+    assert moves[0] == FORWARD and moves[1:-1] == [LEFT] * 6  # blocked, then the turns
+    assert world.pose[:2] == (x, y) and abs(world.pose[2] - (yaw + math.pi / 2)) < 0.14
 
 
 def test_homing_under_half_a_step_ends_at_the_nearest_point_and_does_not_turn_back() -> None:

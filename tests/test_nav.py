@@ -140,26 +140,17 @@ def test_the_goal_vote_takes_the_place_most_candidates_agree_on() -> None:
     assert attach_goal(_scorer(), u, graph, goal, replace(cfg, goal_vote=0.0)) == [38]
 
 
-def _blocked_pose(world: World) -> tuple[float, float, float]:
-    """A free pose whose forward move is blocked (facing a wall)."""
-    for x in np.linspace(-2.0, 2.0, 41):
-        for yaw in (0.0, np.pi / 2, np.pi, -np.pi / 2):
-            for y in np.linspace(-2.0, 2.0, 41):
-                if world.is_free(x, y, yaw):
-                    world.robot.set_pose(x, y, yaw)
-                    if world.step(FORWARD):
-                        return float(x), float(y), float(yaw)
-    raise AssertionError("no blocked pose found")
-
-
 def test_closed_loop_replans_after_a_blocked_edge(
-    world: World, tiny_dataset: Path, tiny_checkpoints: dict[str, Path]
+    world: World,
+    tiny_dataset: Path,
+    tiny_checkpoints: dict[str, Path],
+    blocked_pose: tuple[float, float, float],
 ) -> None:
     system = load_system(tiny_checkpoints["ours"])
     nav = NavConfig(execute="replay", stop_p=1.0)
     agent = make_nav_agent(system, tiny_checkpoints["ours"], nav)
     cat = load_catalog(tiny_dataset)
-    pose = _blocked_pose(world)
+    pose = blocked_pose
     world.robot.set_pose(*pose)
     agent.reset(to_model_view(world.render()[None])[0], np.random.default_rng(0))
     # the agent believes it is on a recorded forward move and that the plan goes through it
@@ -405,12 +396,12 @@ def test_a_macro_chunk_is_the_plan_with_its_turns_cancelled(
 
 
 def test_a_bump_fails_every_forward_edge_of_the_place_in_a_real_room(
-    world: World, tiny_checkpoints: dict[str, Path]
+    world: World, tiny_checkpoints: dict[str, Path], blocked_pose: tuple[float, float, float]
 ) -> None:
     system = load_system(tiny_checkpoints["ours"])
     nav = NavConfig(execute="macro", stop_p=1.0, closure_p=0.0)  # every near frame: the place
     agent = make_nav_agent(system, tiny_checkpoints["ours"], nav)
-    world.robot.set_pose(*_blocked_pose(world))
+    world.robot.set_pose(*blocked_pose)
     view = to_model_view(world.render()[None])[0]
     agent.reset(view, np.random.default_rng(0))
     agent.act(view)

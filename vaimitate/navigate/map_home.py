@@ -87,13 +87,13 @@ def homing_moves(
     align: bool = True,
 ) -> list[int]:
     """est, goal: (3,) [x, y, yaw] map poses -> the moves from ``est`` to within ``tol`` of the
-    goal's position, then (``align``) to its heading within half a turn, at most
-    ``MOST_MOVES``. Without the last turns the robot ends facing the way it drove, and on dev
-    that spoiled more stops than homing saved (scripts/probes/map_home.py). The approach ends
-    where no step gets nearer (within half a step, or the step the heading allows would not):
-    with a ``tol`` under half a step the robot would overshoot and turn back (round 12). A
-    ``tol`` over 0.51 steps (the default 0.2 m, steps of 0.1 m) ends the loop before either
-    test can fire, so nothing changes there."""
+    goal's position, at most ``MOST_MOVES``, then (``align``) to its heading within half a
+    turn (those turns uncapped). Without the last turns the robot ends facing the way it
+    drove, and on dev that spoiled more stops than homing saved (scripts/probes/map_home.py).
+    The approach ends where no step gets nearer (within half a step, or the step the heading
+    allows would not): with a ``tol`` under half a step the robot would overshoot and turn
+    back (round 12). A ``tol`` over 0.51 steps (0.2 m, round 9's, with steps of 0.1 m) ends the
+    loop before either test can fire. The default since round 22 is 0.05 m."""
     x, y, yaw = (float(v) for v in est)
     turn = math.radians(turn_deg)
     moves: list[int] = []
@@ -110,11 +110,19 @@ def homing_moves(
             break  # the nearest this approach gets
         moves.append(FORWARD)
         x, y = nx, ny
-    while align and len(moves) < MOST_MOVES and abs(wrap(goal[2] - yaw)) > turn / 2:
+    # the turns to the goal's heading are never cut by the cap: ending the wrong way fails
+    while align and abs(wrap(goal[2] - yaw)) > turn / 2:
         left = wrap(goal[2] - yaw) > 0
         moves.append(LEFT if left else RIGHT)
         yaw += turn if left else -turn
     return moves
+
+
+def turns_only(moves: list[int]) -> list[int]:
+    """The homing moves left -> only their net turn, as turns: after a blocked forward move the
+    robot gives up the approach but still ends facing the heading the plan would have."""
+    net = sum(1 if m == LEFT else -1 if m == RIGHT else 0 for m in moves)
+    return [LEFT] * net if net > 0 else [RIGHT] * -net
 
 
 def dead_reckon(odo: np.ndarray, action: int, blocked: bool, step_m: float, turn_deg: float):

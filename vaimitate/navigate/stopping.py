@@ -22,7 +22,8 @@ Per view, before the agent acts (``_finish``):
    confirming fixes' carried poses.
 
 While homing (``_home_step``) the views are only scored for the trace; a blocked forward move
-ends the homing with STOP. The moves themselves are map_home.py's.
+ends the approach, and the robot only turns to the goal's heading, then STOPs (round 22:
+before, it stopped at once, facing the way it drove). The moves themselves are map_home.py's.
 """
 
 from __future__ import annotations
@@ -38,6 +39,7 @@ from vaimitate.navigate.map_home import (
     goal_place_for,
     mean_pose,
     plan_home,
+    turns_only,
 )
 
 STOP_SCORES = ("near", "reach")
@@ -146,10 +148,10 @@ class Stopping:
         return self._start_home(self._homing(u))
 
     def _home_step(self, u: np.ndarray) -> int:
-        """A view while homing: the next move, or STOP when none is left or a forward move
-        was just blocked (the view is scored for the trace)."""
-        if self.bump and self.home_move == FORWARD:
-            self.homing = []
+        """A view while homing: the next move, or STOP when none is left; after a blocked
+        forward move only the net turn of the moves left (the view is scored for the trace)."""
+        if self.bump and self.home_move == FORWARD:  # no nearer: still turn to the heading
+            self.homing = turns_only(self.homing)
         self.bump = False
         self._goal_score(u)
         self._log([])
