@@ -11,6 +11,7 @@ import pytest
 
 from vaimitate.config import CollectConfig, EnvConfig
 from vaimitate.data.collect import collect
+from vaimitate.learn.odometry import FORWARD
 from vaimitate.sim.world import World
 
 TINY = CollectConfig(steps=120, shard_size=40, seed=3)
@@ -31,7 +32,7 @@ def blocked_pose(world: World) -> tuple[float, float, float]:
             for y in np.linspace(-2.0, 2.0, 41):
                 if world.is_free(x, y, yaw):
                     world.robot.set_pose(x, y, yaw)
-                    if world.step(0):  # forward
+                    if world.step(FORWARD):
                         return float(x), float(y), float(yaw)
     raise AssertionError("no blocked pose found")
 

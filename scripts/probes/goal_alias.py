@@ -30,7 +30,6 @@ goal view itself: the nearest view must be at distance 0 (``self``), inside the 
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from collections import defaultdict
 from pathlib import Path
@@ -43,6 +42,7 @@ from vaimitate.sim.camera import to_model_view
 from vaimitate.sim.world import World
 
 sys.path.insert(0, str(Path(__file__).parent))
+from by_episode import load  # noqa: E402
 from goal_pixels import patch_normalise, pixel_distance  # noqa: E402
 
 SHIFT = 4
@@ -93,10 +93,10 @@ def alias(views: Views, goal: np.ndarray, half: tuple[float, float], step: float
 
 
 def successes(runs: list[Path]) -> dict[str, list[int]]:
+    """{episode: its trials' outcomes (0/1)} over the runs (by_episode.py's loader)."""
     wins: dict[str, list[int]] = defaultdict(list)
-    for run in runs:
-        for t in json.loads((run / "trials.json").read_text()):
-            wins[t["episode"]].append(int(t["success"]))
+    for t in load(runs, shuffle=False):
+        wins[t["episode"]].append(int(t["success"]))
     return wins
 
 

@@ -126,12 +126,10 @@ def partners(fn: Callable, u: np.ndarray, pairs: np.ndarray, nodes: np.ndarray, 
 
 def main() -> None:
     args = goal_parser(__doc__).parse_args()
-    system = load_system(args.checkpoint)
     cfg, ecfg = NavConfig(), EvalConfig()
-    agent = make_nav_agent(system, args.checkpoint, cfg)
+    system, agent, _, _, poses = probe_agent(args.checkpoint, cfg)
     sc, u, graph = agent.scorer, agent.u, agent.memory
     seg, pairs = graph.segment, np.asarray(graph.pairs)
-    poses = np.asarray(load_catalog(data_folder(args.checkpoint, cfg)).pose, np.float64)
     counts: dict[str, np.ndarray] = {}
     with world_from_description(system.env) as world:
         goals = draw_goals(world, args, poses)

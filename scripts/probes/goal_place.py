@@ -46,16 +46,14 @@ from pathlib import Path
 import numpy as np
 
 from vaimitate.config import NavConfig
-from vaimitate.data.frames import load_catalog
-from vaimitate.learn.fit import load_system
 from vaimitate.navigate.diagnosis import pose_error
 from vaimitate.navigate.goal import attach_goal, goal_scores
-from vaimitate.navigate.nav_build import data_folder, make_nav_agent
+from vaimitate.navigate.map_home import goal_place
 from vaimitate.navigate.trials import wilson
 from vaimitate.sim.world import world_from_description
 
 sys.path.insert(0, str(Path(__file__).parent))
-from goal_nodes import draw_goals, goal_kind, goal_parser, goal_view  # noqa: E402
+from goal_nodes import draw_goals, goal_kind, goal_parser, goal_view, probe_agent  # noqa: E402
 
 
 def align(est: np.ndarray, true: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -102,8 +100,9 @@ def print_counts(label: str, width: int, counts: dict[str, np.ndarray], n: int) 
         print(f"{name:<{width}}" + "".join(f"{c:>22}" for c in cells))
 
 
-def rules(pose: np.ndarray, nodes: np.ndarray) -> dict[str, np.ndarray]:
-    """pose: (F, 3) map, nodes: (K,) the goal's nodes on one part, best first -> (2,) places."""
+def rules(pose: np.ndarray, part: np.ndarray, nodes: np.ndarray) -> dict[str, np.ndarray]:
+    """pose: (F, 3) map, part: (F,) its parts, nodes: (K,) the goal's nodes on one part, best
+    first -> (2,) places."""
     xy = pose[nodes, :2]
     d = np.hypot(*(xy[:, None] - xy[None]).transpose(2, 0, 1))  # (K, K)
     out = {"median of all (today)": np.median(xy, 0)}
@@ -113,9 +112,8 @@ def rules(pose: np.ndarray, nodes: np.ndarray) -> dict[str, np.ndarray]:
         out[f"near the best, r={r}"] = np.median(xy[d[0] <= r], 0)
     out["medoid"] = xy[int(np.argmin(d.sum(1)))]
     for r in (0.6, 0.8, 1.0, 1.2):  # round 21: the hedge between look-alikes
-        near = xy[d[0] <= r]
-        out[f"box centre within {r}"] = (near.min(0) + near.max(0)) / 2
-        out[f"mean within {r}"] = near.mean(0)
+        out[f"box centre within {r}"] = goal_place(pose, part, list(nodes), r, "centre")[:2]
+        out[f"mean within {r}"] = xy[d[0] <= r].mean(0)
     return out
 
 
@@ -144,13 +142,11 @@ def main() -> None:
     ap.add_argument("--map-check", choices=("true", "false"), default="true")
     ap.add_argument("--max-closures", type=int, default=NavConfig.max_closures)
     args = ap.parse_args()
-    system = load_system(args.checkpoint)
     check = args.map_check == "true"
     cfg = NavConfig(map_check=check, max_closures=args.max_closures)
-    agent = make_nav_agent(system, args.checkpoint, cfg)
+    system, agent, _, _, truth = probe_agent(args.checkpoint, cfg)
     sc, u, graph = agent.scorer, agent.u, agent.memory
     pose, part = agent.map_pose, agent.map_part
-    truth = np.asarray(load_catalog(data_folder(args.checkpoint, cfg)).pose, np.float64)
     fits = map_fits(pose, part, truth)
     for p, (r, me, mt) in fits.items():
         on = np.flatnonzero(part == p)
@@ -171,7 +167,7 @@ def main() -> None:
                 continue
             r, me, mt = fits[part[nodes[0]]]
             found, score = goal_scores(sc, u, graph, ug, cfg)
-            places = {**rules(pose, nodes), **mode_rules(pose, part, found, score)}
+            places = {**rules(pose, part, nodes), **mode_rules(pose, part, found, score)}
             for name, xy in places.items():
                 world_xy = r @ (xy - me) + mt
                 errors.setdefault(name, []).append(float(np.hypot(*(world_xy - goal[:2]))))

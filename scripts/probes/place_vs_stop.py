@@ -32,6 +32,7 @@ import numpy as np
 from vaimitate.navigate.map_home import goal_place
 
 sys.path.insert(0, str(Path(__file__).parent))
+from common import in_frame  # noqa: E402
 from goal_nodes import probe_agent  # noqa: E402
 from goal_place import map_fits  # noqa: E402
 
@@ -62,9 +63,8 @@ def main() -> None:
             xy = r @ (goal_place(pose, part, nodes, near, rule)[:2] - me) + mt
             end = np.asarray(t["trajectory"][-1][:2])
             rows[t["success"]].append((np.hypot(*(xy - goal[:2])), np.hypot(*(end - xy))))
-            axes[t["success"]].append(
-                in_goal_frame(xy - goal[:2], goal[2]) + in_goal_frame(end - xy, goal[2])
-            )
+            place, ended = in_frame(np.array([[*xy, 0.0], [*end, 0.0]]), goal)[:, :2]
+            axes[t["success"]].append((*place, *(ended - place)))  # in the goal's frame
         print(f"{run} (rule {rule}, place_m {radius}{', control' if args.control else ''}):")
         for ok, label in ((True, "successes"), (False, "failures")):
             a = np.asarray(rows[ok]).reshape(-1, 2)
@@ -84,12 +84,6 @@ def main() -> None:
                       f"{along:+.2f}, across |median| {across:.2f}; "
                       f"short by > 0.1 m {int(np.sum(b[:, 2] < -0.1))}, "
                       f"past by > 0.1 m {int(np.sum(b[:, 2] > 0.1))}")  # fmt: skip
-
-
-def in_goal_frame(d: np.ndarray, heading: float) -> tuple[float, float]:
-    """A room-frame offset (2,) as (along the goal's heading, to its left), in metres."""
-    c, s = np.cos(heading), np.sin(heading)
-    return float(c * d[0] + s * d[1]), float(-s * d[0] + c * d[1])
 
 
 if __name__ == "__main__":
