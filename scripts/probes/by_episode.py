@@ -10,6 +10,9 @@ what their view shows), not at trial-to-trial noise; failures spread thinly poin
 Positive control: the same table for the runs' trials with the episode labels shuffled within
 each run (``--shuffle``) must spread the failures over the episodes.
 
+It also counts the failures that end in the right place facing the wrong way, and how many
+of those end on a blocked move (round 22: the homing's turn after a blocked step).
+
 ``--offsets EPISODES`` (the runs' episode file) also says where the goal nodes more than 0.4 m
 off lie on the episodes under half, in the goal's own frame (forward along its heading,
 lateral), from the dataset's recorded poses (``--data``):
@@ -26,6 +29,8 @@ from collections import Counter, defaultdict
 from pathlib import Path
 
 import numpy as np
+
+from vaimitate.config import EvalConfig
 
 
 def load(runs: list[Path], shuffle: bool) -> list[dict]:
@@ -76,8 +81,23 @@ def main() -> None:
         f"episodes under half: {', '.join(worst) or 'none'} ({lost} of {total} failures); "
         f"the others {sum(rest)}/{len(rest)}"
     )
+    turned_away(trials)
     if args.offsets:
         offsets(trials, worst, args.offsets, args.data)
+
+
+def turned_away(trials: list[dict]) -> None:
+    """Failures that end in the right place facing the wrong way (within ``success_m`` of the
+    goal, more than ``success_deg`` off its heading), and how many of them end on a blocked
+    move: the last two poses of the trajectory the same (round 22's homing)."""
+    ecfg = EvalConfig()
+    away = [
+        t for t in trials
+        if not t["success"] and t["final_m"] <= ecfg.success_m and t["final_deg"] > ecfg.success_deg
+    ]  # fmt: skip
+    blocked = sum(t["trajectory"][-1] == t["trajectory"][-2] for t in away)
+    print(f"failures in place but facing over {ecfg.success_deg:g} deg off: {len(away)} of "
+          f"{len(trials)} trials, {blocked} of them ending on a blocked move")  # fmt: skip
 
 
 def offsets(trials: list[dict], worst: list[str], episodes: str, data: Path) -> None:
