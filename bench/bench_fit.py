@@ -4,11 +4,13 @@ torch.compile, with bf16-mixed and with policy_state=carry against fit in fp32 e
 
     python bench/bench_fit.py --data data/exploration --batches 200
 
-Each phase runs in its own subprocess so that its peak RSS is its own. Speed is window-steps/s
-(B windows x T steps per batch) from batch `--warmup` to the last, so start-up (loading frames,
-building the Trainer, compiling) is excluded and reported separately (total_seconds). The fit
-phases train one epoch of at most `--batches` batches from the same seed, then validate: their
-val/ metrics after the same steps show what compile and bf16 cost in accuracy, if anything.
+Each phase runs in its own subprocess so that its peak RSS is its own (`--in-process` runs them
+all in this one: no start-up of ~8 s a phase, for the tests; peak RSS is then cumulative).
+Speed is window-steps/s (B windows x T steps per batch) from batch `--warmup` to the last, so
+start-up (loading frames, building the Trainer, compiling) is excluded and reported separately
+(total_seconds). The fit phases train one epoch of at most `--batches` batches from the same
+seed, then validate: their val/ metrics after the same steps show what compile and bf16 cost in
+accuracy, if anything.
 """
 
 from __future__ import annotations
@@ -120,8 +122,23 @@ def bench_config(path: Path | None, batches: int) -> FitConfig:
     )
 
 
+def measure(phase: str, args: argparse.Namespace) -> dict[str, Any]:
+    """One phase in this process: its result, with the process's peak RSS so far."""
+    extra = FIT_PHASES.get(phase)
+    fn = run_bare if extra is None else run_ours
+    cfg = dataclasses.replace(bench_config(args.config, args.batches), **(extra or {}))
+    res = fn(args.data, cfg, args.batches, args.warmup)
+    res["peak_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    return res
+
+
 def run_phase(phase: str, args: argparse.Namespace) -> dict[str, Any]:
     """One phase in a subprocess: its result, or {"error": ...} where it failed."""
+    if args.in_process:
+        try:
+            return measure(phase, args)
+        except Exception as exc:  # a phase's failure is its result, as from a subprocess
+            return {"error": f"{type(exc).__name__}: {exc}", "stderr_tail": repr(exc)}
     cmd = [sys.executable, __file__, "--phase", phase, "--data", str(args.data)]
     cmd += ["--batches", str(args.batches), "--warmup", str(args.warmup)]
     cmd += ["--config", str(args.config)] if args.config else []
@@ -140,15 +157,14 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--warmup", type=int, default=10)
     ap.add_argument("--config", type=Path, default=None, help="fit YAML (default: FitConfig)")
     ap.add_argument("--phases", default=",".join(PHASES), help="comma-separated subset")
+    ap.add_argument(
+        "--in-process", action="store_true", help="every phase in this process (peak RSS shared)"
+    )
     ap.add_argument("--phase", choices=PHASES, default=None, help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     cfg = bench_config(args.config, args.batches)
     if args.phase:  # inside the subprocess
-        extra = FIT_PHASES.get(args.phase)
-        fn = run_bare if extra is None else run_ours
-        res = fn(args.data, dataclasses.replace(cfg, **(extra or {})), args.batches, args.warmup)
-        res["peak_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-        print("RESULT " + json.dumps(res))
+        print("RESULT " + json.dumps(measure(args.phase, args)))
         return
     asked = {p for p in args.phases.split(",") if p}
     if not {"bare", "ours"} <= asked <= set(PHASES):
@@ -171,6 +187,7 @@ def main(argv: list[str] | None = None) -> None:
         if speed[p]:
             ratios[f"ratio_{p.removeprefix('ours_')}_vs_eager"] = round(speed[p] / speed["ours"], 3)
     meta = {"threads": torch.get_num_threads(), "load_avg_1min_at_start": load_avg}
+    meta["in_process"] = args.in_process
     print(json.dumps({**out, **ratios, **meta}, indent=1))
     o, b = out["ours"], out["bare"]
     print(

@@ -78,7 +78,8 @@ def test_bench_motion_runs(capsys: pytest.CaptureFixture[str]) -> None:
 def test_bench_fit_runs(tiny_dataset: Path, capsys: pytest.CaptureFixture[str]) -> None:
     # compile is left out here: compiling takes a minute on 2 cores (it is measured for real)
     args = ["--data", str(tiny_dataset), "--config", str(CONFIGS / "fit" / "tiny.yaml")]
-    args += ["--batches", "2", "--warmup", "0", "--phases", "bare,ours,ours_bf16"]
+    # in this process: each phase's own subprocess would start Lightning again (~8 s a phase)
+    args += ["--batches", "2", "--warmup", "0", "--phases", "bare,ours,ours_bf16", "--in-process"]
     script("bench_fit").main(args)
     out = capsys.readouterr().out
     res = printed_json(out)
@@ -142,5 +143,7 @@ def test_compile_failure_is_one_line(tiny_dataset: Path, tmp_path: Path) -> None
     )
     assert proc.returncode == 2, proc.stderr
     lines = proc.stderr.strip().splitlines()
-    assert lines[0].startswith("GPU available:") and len(lines) == 2, proc.stderr
-    assert lines[1].startswith("error: compile=true failed (InductorError: InvalidCxxCompiler")
+    # the compiler is tried first: before the Trainer (no "GPU available" line) and the run folder
+    assert len(lines) == 1, proc.stderr
+    assert lines[0].startswith("error: compile=true failed (InductorError: InvalidCxxCompiler")
+    assert not list(tmp_path.glob("*/config.yaml"))

@@ -90,7 +90,7 @@ def test_data_commands_on_bad_folders(tmp_path: Path, dataset_copy: Path) -> Non
 
 @pytest.mark.slow
 def test_sigkill_mid_collect_then_resume_equals_uninterrupted(tmp_path: Path) -> None:
-    cfg = CollectConfig(steps=400, shard_size=50, seed=11)
+    cfg = CollectConfig(steps=200, shard_size=25, seed=11)  # 8 shards, as 400 in 50s did
     ref = tmp_path / "ref"
     collect(ref, EnvConfig(), cfg, workers=2, warn=lambda m: None)
     out = tmp_path / "killed"
@@ -100,11 +100,11 @@ def test_sigkill_mid_collect_then_resume_equals_uninterrupted(tmp_path: Path) ->
         "vaimitate",
         "collect",
         "--steps",
-        "400",
+        "200",
         "--seed",
         "11",
         "--set",
-        "shard_size=50",
+        "shard_size=25",
         "--workers",
         "2",
         "--out",

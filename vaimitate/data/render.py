@@ -3,6 +3,7 @@ and video."""
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 from typing import Any
 
@@ -18,12 +19,25 @@ from matplotlib.patches import Rectangle  # noqa: E402
 from vaimitate.data.validate import require_sound  # noqa: E402
 from vaimitate.sim.world import world_from_description  # noqa: E402
 
+Layout = tuple[tuple[float, float], tuple[dict[str, Any], ...]]
+_LAYOUTS: dict[str, Layout] = {}
+
+
+def room_layout(env: dict[str, Any]) -> Layout:
+    """The room's half-size and object footprints from a stored environment description, built
+    once per description: a pybullet room takes ~0.4 s, and an evaluation draws one map per
+    (method, episode)."""
+    key = json.dumps(env, sort_keys=True, default=repr)
+    if key not in _LAYOUTS:
+        with world_from_description(env) as world:
+            half = (float(world.room.half[0]), float(world.room.half[1]))
+            _LAYOUTS[key] = half, tuple(dict(fp) for fp in world.room.footprints)
+    return _LAYOUTS[key]
+
 
 def room_axes(env: dict[str, Any], ax: plt.Axes) -> None:
     """Draw the room (walls and object footprints) from a stored environment description."""
-    with world_from_description(env) as world:
-        hx, hy = world.room.half
-        footprints = world.room.footprints
+    (hx, hy), footprints = room_layout(env)
     ax.add_patch(Rectangle((-hx, -hy), 2 * hx, 2 * hy, fill=False, lw=2, color="k"))
     for fp in footprints:
         ax.add_patch(

@@ -131,6 +131,8 @@ def fit(
         reach_stage(Path(resume), Path(data), done)
         return Path(resume).resolve().parent.parent
     check_variants(cfg)
+    if cfg.compile:
+        _check_compiler()
     dm = WindowDataModule(data, cfg)
     cfg = dataclasses.replace(cfg, log_every=min(cfg.log_every, _fewest_batches(dm, cfg)))
     if resume is not None:
@@ -247,6 +249,28 @@ def _fewest_batches(dm: WindowDataModule, cfg: FitConfig) -> int:
     return max(1, fewest)
 
 
+def _compile_error(e: Exception) -> FitError | None:
+    """torch.compile's own errors (dynamo, inductor) as one line; None for any other."""
+    if not type(e).__module__.startswith(("torch._dynamo", "torch._inductor")):
+        return None
+    first = (str(e).strip().splitlines() or [""])[0][:200]
+    return FitError(f"compile=true failed ({type(e).__name__}: {first}); fit without it")
+
+
+def _check_compiler() -> None:
+    """compile=true: compile a one-line function on the device the Trainer will pick first, so a
+    missing C++ compiler (inductor's CPU backend) fails in seconds, before the data, the run
+    folder and the Trainer, rather than at the first training step."""
+    device = "cuda" if torch.cuda.is_available() else "cpu"
+    try:
+        torch.compile(lambda x: x * 2 + 1)(torch.ones(2, device=device))
+    except Exception as e:
+        err = _compile_error(e)
+        if err is None:
+            raise
+        raise err from None
+
+
 def _fit_model(
     trainer: L.Trainer, model: VARSystem, dm: WindowDataModule, resume: Path | None, cfg: FitConfig
 ) -> None:
@@ -254,13 +278,11 @@ def _fit_model(
     try:
         trainer.fit(model, datamodule=dm, ckpt_path=str(resume) if resume else None)
     except Exception as e:
-        # torch.compile compiles at the first step: a missing C compiler, an unsupported op
-        if cfg.compile and type(e).__module__.startswith(("torch._dynamo", "torch._inductor")):
-            first = (str(e).strip().splitlines() or [""])[0][:200]
-            raise FitError(
-                f"compile=true failed ({type(e).__name__}: {first}); fit without it"
-            ) from None
-        raise
+        # torch.compile compiles at the first step: an op it cannot compile fails here
+        err = _compile_error(e) if cfg.compile else None
+        if err is None:
+            raise
+        raise err from None
 
 
 def _summary(
