@@ -35,6 +35,8 @@ class Region:
         )
 
 
+EPS = 1e-9
+
 BOUNDS = {
     # forward moves and turns are separate actions, so their bounds add
     "bearing": lambda d, a, c: d + max(a, c),
@@ -73,27 +75,30 @@ def shortest_path(
         return round(x * 100), round(y * 100), h % n_head
 
     def heuristic(x: float, y: float, h: int) -> float:
+        # each count rounded up: moves are whole, so a bound of 2.3 forward steps is 3 (a hair
+        # off the integer first, so that float error never lifts an exact 2 to 3)
         yaw = h * turn + start[2]
         dist = math.hypot(x - goal.x, y - goal.y)
-        d = max(0.0, dist - goal.tol_m) / step
-        a = max(0.0, abs(wrap(yaw - goal.yaw)) - tol_rad) / turn
-        c = 0.0
+        d = math.ceil(max(0.0, dist - goal.tol_m) / step - EPS)
+        a = math.ceil(max(0.0, abs(wrap(yaw - goal.yaw)) - tol_rad) / turn - EPS)
+        c = 0
         if dist > goal.tol_m:  # the disc seen from here: its bearing against its half-width
             off = abs(wrap(math.atan2(goal.y - y, goal.x - x) - yaw))
-            c = max(0.0, off - math.asin(goal.tol_m / dist)) / turn
+            c = math.ceil(max(0.0, off - math.asin(goal.tol_m / dist)) / turn - EPS)
         return lower(d, a, c)
 
     x0, y0 = start[0], start[1]
-    free: dict[tuple[int, int], bool] = {}
+    free = world.free_cells  # shared by every search in this room: it does not change
     saved = world.pose
-    frontier = [(heuristic(x0, y0, 0), 0, x0, y0, 0, ())]
+    # a path is a linked list (action, the path before it): a push costs one tuple, not a copy
+    frontier = [(heuristic(x0, y0, 0), 0, x0, y0, 0, None)]
     seen = {key(x0, y0, 0): 0}
     expanded = 0
     try:
         while frontier and expanded < max_nodes:
             _, g, x, y, h, path = heapq.heappop(frontier)
             if goal.contains(x, y, start[2] + h * turn):
-                return list(path)
+                return _unwind(path)
             if g >= max_steps:
                 continue
             expanded += 1
@@ -114,8 +119,17 @@ def shortest_path(
                         continue
                 seen[k] = g + 1
                 heapq.heappush(
-                    frontier, (g + 1 + heuristic(nx, ny, nh), g + 1, nx, ny, nh, (*path, action))
+                    frontier, (g + 1 + heuristic(nx, ny, nh), g + 1, nx, ny, nh, (action, path))
                 )
         return None
     finally:
         world.robot.set_pose(*saved)
+
+
+def _unwind(path: tuple | None) -> list[int]:
+    """The linked list (action, before) as the actions in order."""
+    actions = []
+    while path is not None:
+        action, path = path
+        actions.append(action)
+    return actions[::-1]

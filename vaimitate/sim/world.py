@@ -35,6 +35,9 @@ class World:
         except Exception:
             p.disconnect(self.client)
             raise
+        # the planner's collision memo (sim/planner.py), 1 cm cells: the furniture has no mass
+        # (it never moves) and the robot's base is round (the heading does not matter)
+        self.free_cells: dict[tuple[int, int], bool] = {}
         turn = math.radians(env.turn_step_deg)
         # (forward metres, turn radians, left positive) of each action
         self.moves = [(env.forward_step_m, 0.0), (0.0, -turn), (0.0, turn), (0.0, 0.0)]
