@@ -17,6 +17,13 @@ from vaimitate.sim.world import World
 TINY = CollectConfig(steps=120, shard_size=40, seed=3)
 
 
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    """The `slow` tests first (the order is otherwise kept): with two test processes, the long
+    ones then start at once and the short ones fill the end, rather than one process running a
+    20-second test alone at the end."""
+    items.sort(key=lambda item: item.get_closest_marker("slow") is None)
+
+
 @pytest.fixture(scope="session")
 def world() -> World:
     w = World(EnvConfig())

@@ -271,7 +271,7 @@ class RankWindows(Dataset):
 
 @pytest.fixture
 def file_system_sharing() -> Iterator[None]:
-    """Some sandboxes refuse the default fd sharing that ddp_spawn uses to send the model."""
+    """Some sandboxes refuse the default fd sharing that ddp_spawn used to send the model."""
     before = torch.multiprocessing.get_sharing_strategy()
     torch.multiprocessing.set_sharing_strategy("file_system")
     yield
@@ -285,7 +285,7 @@ def test_threshold_gathers_every_rank_under_ddp(tmp_path: Path) -> None:
     system = VARSystem(cfg)
     run = trainer(
         tmp_path,
-        strategy="ddp_spawn",
+        strategy="ddp_fork",  # forked: the ranks start without importing torch again (~8 s)
         devices=2,
         max_epochs=1,
         limit_train_batches=1,
