@@ -150,6 +150,11 @@ class NavConfig:
     """... when the head's P(same place) of the view and that node is at least this ..."""
     arrive_goal_p: float = 0.1
     """... and its P(same place) of the view and the goal view at least this"""
+    arrive_stuck: int = 0
+    """> 0: after this many views in a row without a forward move that went through (turns,
+    blocked moves), arrival no longer asks for ``arrive_goal_p``: the map alone may say the goal
+    is here (round 23: the robot turned left and right at the goal's place until the trial
+    ended, its views 25-40 degrees off the goal's heading scoring P(same) under 0.1). 0: off"""
     arrive_goal_k: int = 0
     """> 0: arrival takes the goal's place from its best this many nodes (their median
     position), both where it fires and where it homes; 0: all the goal's nodes, as round 9"""

@@ -108,6 +108,7 @@ class NavAgent(Stopping):
         # dead reckoning (arrival's confirming fixes, nav.arrive_confirm): the agent's pose in
         # its own frame from the nominal size of its moves, and the views' confident matches
         self.views, self.last_action, self.odo = 0, NOOP, np.zeros(3)
+        self.still = 0  # views since the last forward move that went through
         self.fixes: list[tuple[int, np.ndarray, int]] = []  # (view, odo then, best node)
 
     def bumped(self) -> None:
@@ -128,6 +129,9 @@ class NavAgent(Stopping):
             self.odo = dead_reckon(
                 self.odo, self.last_action, self.bump, self.step_m, self.turn_deg
             )
+            # views since the last forward move that went through (nav.arrive_stuck)
+            moved = self.last_action == FORWARD and not self.bump
+            self.still = 0 if moved else self.still + 1
         self.views += 1
         self.last_action = self._act(obs)
         return self.last_action

@@ -111,6 +111,7 @@ def check_nav_config(cfg: NavConfig) -> None:
         "arrive_confirm",
         "arrive_confirm_m",
         "arrive_goal_k",
+        "arrive_stuck",
         "drive_goal_deg",
         "drive_clear_m",
         "drive_yield",

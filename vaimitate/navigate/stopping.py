@@ -91,8 +91,8 @@ class Stopping:
 
     def _arrival(self, u: np.ndarray) -> list[int] | None:
         """The moves home when the view's best node is sure enough (``arrive_p``, and the
-        goal's score ``arrive_goal_p``) and the map puts it within ``arrive_m`` of the goal;
-        None: not arrived."""
+        goal's score ``arrive_goal_p`` unless the robot has not moved on for ``arrive_stuck``
+        views) and the map puts it within ``arrive_m`` of the goal; None: not arrived."""
         cfg = self.cfg
         if cfg.arrive_m <= 0 or self.map_pose is None:
             return None
@@ -102,7 +102,9 @@ class Stopping:
         fixes = self._confirming(node)
         # after the check: a fix for the views to come (a view must not confirm itself)
         self.fixes.append((self.views, self.odo.copy(), node))
-        if self.goal_p[0] < cfg.arrive_goal_p or fixes is None:
+        # nav.arrive_stuck: turning in place this long, the map alone may say "here"
+        stuck = 0 < cfg.arrive_stuck <= self.still
+        if (self.goal_p[0] < cfg.arrive_goal_p and not stuck) or fixes is None:
             return None
         start = mean_pose([self.map_pose[node], *fixes]) if cfg.arrive_fuse else None
         return self._plan(node, arriving=True, start=start)
