@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from pathlib import Path
 
@@ -23,6 +24,7 @@ from vaimitate.navigate.map_home import (
     plan_home,
     turns_only,
 )
+from vaimitate.navigate.nav_agent import still_after
 from vaimitate.navigate.nav_build import make_nav_agent
 from vaimitate.sim.camera import to_model_view
 from vaimitate.sim.world import World
@@ -222,6 +224,38 @@ def test_the_agent_homes_where_the_map_says_it_has_arrived(
     assert moves[:-1] == [FORWARD] * 4
     assert agent.trace[0]["event"] == "arrive"
     assert math.hypot(world.pose[0] - 0.6, world.pose[1]) <= 0.2 + 1e-6
+
+
+def test_after_turning_in_place_arrival_needs_no_goal_score(
+    world: World, tiny_checkpoints: dict[str, Path]
+) -> None:
+    """nav.arrive_stuck (round 23): the views in place are counted (a turn or a blocked move
+    adds one, a forward move that went through resets), and from that many on, arrival asks the
+    map alone; below it, or with the setting off, the goal's score still has to pass."""
+    counts, still = [], 0
+    for action, blocked in ((LEFT, False), (FORWARD, True), (RIGHT, False), (FORWARD, False)):
+        still = still_after(still, action, blocked)
+        counts.append(still)
+    assert counts == [1, 2, 3, 0]
+    system = load_system(tiny_checkpoints["ours"])
+    world.robot.set_pose(0.0, 0.0, 0.0)
+    view = to_model_view(world.render()[None])[0]
+    cfg = NavConfig(map_home_max=0.0, arrive_m=0.7, stop_p=1.0, arrive_tol=0.2, arrive_stuck=3)
+    agent = make_nav_agent(system, tiny_checkpoints["ours"], cfg)
+    agent.reset(view, np.random.default_rng(0))
+    n = len(agent.u)
+    here = int(np.setdiff1d(np.arange(n), agent.goal_nodes)[0])
+    agent.map_pose, agent.map_part = np.zeros((n, 3)), np.zeros(n, np.int64)
+    agent.map_pose[agent.goal_nodes] = [0.6, 0.0, 0.0]
+    agent._matched, agent._match = view, (np.array([here]), np.array([0.9]))
+    agent.goal_p = (0.0, 0.0)  # the view does not look like the goal
+    agent.still = 2
+    assert agent._arrival(view) is None
+    agent.still = 3
+    assert agent._arrival(view) == [FORWARD] * 4
+    agent.cfg = dataclasses.replace(cfg, arrive_stuck=0)
+    agent.still = 100
+    assert agent._arrival(view) is None  # off: the goal's score still decides
 
 
 def test_nearer_than_the_gate_the_agent_only_turns_to_the_goals_heading() -> None:

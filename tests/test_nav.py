@@ -286,6 +286,7 @@ def test_bad_nav_and_reach_settings_are_one_line(
         "nav.arrive_confirm=-1",
         "nav.arrive_confirm_m=-0.3",
         "nav.arrive_goal_k=-1",
+        "nav.arrive_stuck=-1",
         "nav.arrive_tol=0",
         "nav.map_check=maybe",
         "nav.map_veto_m=-1",

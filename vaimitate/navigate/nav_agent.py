@@ -129,9 +129,7 @@ class NavAgent(Stopping):
             self.odo = dead_reckon(
                 self.odo, self.last_action, self.bump, self.step_m, self.turn_deg
             )
-            # views since the last forward move that went through (nav.arrive_stuck)
-            moved = self.last_action == FORWARD and not self.bump
-            self.still = 0 if moved else self.still + 1
+            self.still = still_after(self.still, self.last_action, self.bump)
         self.views += 1
         self.last_action = self._act(obs)
         return self.last_action
@@ -317,6 +315,12 @@ class NavAgent(Stopping):
             }
         )
         self.vetoed = False  # a veto marks its own view's entry only (homing views log too)
+
+
+def still_after(still: int, action: int, blocked: bool) -> int:
+    """Views in a row without a forward move that went through (nav.arrive_stuck), after
+    ``action``: a turn, a no-op or a blocked forward move adds one, a forward move resets."""
+    return 0 if action == FORWARD and not blocked else still + 1
 
 
 def mean_probs(logits: np.ndarray) -> np.ndarray:
