@@ -24,7 +24,7 @@ from vaimitate.navigate.map_home import (
     plan_home,
     turns_only,
 )
-from vaimitate.navigate.nav_agent import still_after
+from vaimitate.navigate.nav_agent import NavAgent, still_after
 from vaimitate.navigate.nav_build import make_nav_agent
 from vaimitate.sim.camera import to_model_view
 from vaimitate.sim.world import World
@@ -190,16 +190,12 @@ def test_arrival_homes_only_near_the_goals_place_on_its_part_of_the_map() -> Non
     assert plan_home(pose, part, 0, goal, best, 0.1, 15.0, False) is None
 
 
-def test_the_agent_homes_where_the_map_says_it_has_arrived(
-    world: World, tiny_checkpoints: dict[str, Path]
-) -> None:
-    system = load_system(tiny_checkpoints["ours"])
+def arrival_agent(world: World, ckpt: Path, cfg: NavConfig) -> tuple[NavAgent, np.ndarray]:
+    """A nav agent at (0, 0, 0) in the room, on a hand-made map: the goal's nodes 0.6 m ahead,
+    the view's best node (P 0.9) at the robot; with the view."""
     world.robot.set_pose(0.0, 0.0, 0.0)
     view = to_model_view(world.render()[None])[0]
-    # a stop rule that never passes: only the map can end the trial (round 9's tolerance; the
-    # room blocks a step from 0.5 m on)
-    cfg = NavConfig(map_home_max=0.0, arrive_m=0.7, stop_p=1.0, arrive_tol=0.2)
-    agent = make_nav_agent(system, tiny_checkpoints["ours"], cfg)
+    agent = make_nav_agent(load_system(ckpt), ckpt, cfg)
     assert agent.map_pose is not None  # arrival needs the map without stop homing
     agent.reset(view, np.random.default_rng(0))
     n = len(agent.u)
@@ -207,6 +203,16 @@ def test_the_agent_homes_where_the_map_says_it_has_arrived(
     agent.map_pose, agent.map_part = np.zeros((n, 3)), np.zeros(n, np.int64)
     agent.map_pose[agent.goal_nodes] = [0.6, 0.0, 0.0]
     agent._matched, agent._match = view, (np.array([here]), np.array([0.9]))
+    return agent, view
+
+
+def test_the_agent_homes_where_the_map_says_it_has_arrived(
+    world: World, tiny_checkpoints: dict[str, Path]
+) -> None:
+    # a stop rule that never passes: only the map can end the trial (round 9's tolerance; the
+    # room blocks a step from 0.5 m on)
+    cfg = NavConfig(map_home_max=0.0, arrive_m=0.7, stop_p=1.0, arrive_tol=0.2)
+    agent, view = arrival_agent(world, tiny_checkpoints["ours"], cfg)
     assert agent._arrival(view) is None  # the view's score with the goal is below 0.1
     agent.goal_p = (0.3, 0.3)
     assert agent._arrival(view) == [FORWARD] * 4
@@ -237,17 +243,8 @@ def test_after_turning_in_place_arrival_needs_no_goal_score(
         still = still_after(still, action, blocked)
         counts.append(still)
     assert counts == [1, 2, 3, 0]
-    system = load_system(tiny_checkpoints["ours"])
-    world.robot.set_pose(0.0, 0.0, 0.0)
-    view = to_model_view(world.render()[None])[0]
     cfg = NavConfig(map_home_max=0.0, arrive_m=0.7, stop_p=1.0, arrive_tol=0.2, arrive_stuck=3)
-    agent = make_nav_agent(system, tiny_checkpoints["ours"], cfg)
-    agent.reset(view, np.random.default_rng(0))
-    n = len(agent.u)
-    here = int(np.setdiff1d(np.arange(n), agent.goal_nodes)[0])
-    agent.map_pose, agent.map_part = np.zeros((n, 3)), np.zeros(n, np.int64)
-    agent.map_pose[agent.goal_nodes] = [0.6, 0.0, 0.0]
-    agent._matched, agent._match = view, (np.array([here]), np.array([0.9]))
+    agent, view = arrival_agent(world, tiny_checkpoints["ours"], cfg)
     agent.goal_p = (0.0, 0.0)  # the view does not look like the goal
     agent.still = 2
     assert agent._arrival(view) is None
