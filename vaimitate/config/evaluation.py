@@ -154,7 +154,9 @@ class NavConfig:
     """> 0: after this many views in a row without a forward move that went through (turns,
     blocked moves), arrival no longer asks for ``arrive_goal_p``: the map alone may say the goal
     is here (round 23: the robot turned left and right at the goal's place until the trial
-    ended, its views 25-40 degrees off the goal's heading scoring P(same) under 0.1). 0: off"""
+    ended, its views 25-40 degrees off the goal's heading scoring P(same) under 0.1). 0: off,
+    the default: 24 was registered and failed on the 660 tuning trials, 593 -> 593 with 2 saved
+    and 2 spoiled (spins 0.5-1.3 m from the goal then ended there; docs/nav-study.md)"""
     arrive_goal_k: int = 0
     """> 0: arrival takes the goal's place from its best this many nodes (their median
     position), both where it fires and where it homes; 0: all the goal's nodes, as round 9"""
