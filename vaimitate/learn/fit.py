@@ -18,7 +18,8 @@ import dataclasses
 import json
 import re
 import time
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager, nullcontext
 from datetime import datetime
 from pathlib import Path
 from typing import Any
@@ -132,7 +133,7 @@ def fit(
         return Path(resume).resolve().parent.parent
     check_variants(cfg)
     if cfg.compile:
-        _check_compiler()
+        _check_compiler(accelerator)
     dm = WindowDataModule(data, cfg)
     cfg = dataclasses.replace(cfg, log_every=min(cfg.log_every, _fewest_batches(dm, cfg)))
     if resume is not None:
@@ -249,40 +250,35 @@ def _fewest_batches(dm: WindowDataModule, cfg: FitConfig) -> int:
     return max(1, fewest)
 
 
-def _compile_error(e: Exception) -> FitError | None:
-    """torch.compile's own errors (dynamo, inductor) as one line; None for any other."""
-    if not type(e).__module__.startswith(("torch._dynamo", "torch._inductor")):
-        return None
-    first = (str(e).strip().splitlines() or [""])[0][:200]
-    return FitError(f"compile=true failed ({type(e).__name__}: {first}); fit without it")
+@contextmanager
+def _compile_errors() -> Iterator[None]:
+    """torch.compile's own errors (dynamo, inductor) raised inside as one line (FitError)."""
+    try:
+        yield
+    except Exception as e:
+        if not type(e).__module__.startswith(("torch._dynamo", "torch._inductor")):
+            raise
+        first = (str(e).strip().splitlines() or [""])[0][:200]
+        msg = f"compile=true failed ({type(e).__name__}: {first}); fit without it"
+        raise FitError(msg) from None
 
 
-def _check_compiler() -> None:
-    """compile=true: compile a one-line function on the device the Trainer will pick first, so a
+def _check_compiler(accelerator: str) -> None:
+    """compile=true: compile a one-line function on the device the Trainer will use first, so a
     missing C++ compiler (inductor's CPU backend) fails in seconds, before the data, the run
     folder and the Trainer, rather than at the first training step."""
-    device = "cuda" if torch.cuda.is_available() else "cpu"
-    try:
-        torch.compile(lambda x: x * 2 + 1)(torch.ones(2, device=device))
-    except Exception as e:
-        err = _compile_error(e)
-        if err is None:
-            raise
-        raise err from None
+    gpu = accelerator in ("auto", "gpu", "cuda") and torch.cuda.is_available()
+    with _compile_errors():
+        torch.compile(lambda x: x * 2 + 1)(torch.ones(2, device="cuda" if gpu else "cpu"))
 
 
 def _fit_model(
     trainer: L.Trainer, model: VARSystem, dm: WindowDataModule, resume: Path | None, cfg: FitConfig
 ) -> None:
     """trainer.fit, with a torch.compile failure as one line (FitError)."""
-    try:
+    # torch.compile compiles at the first step: an op it cannot compile fails here
+    with _compile_errors() if cfg.compile else nullcontext():
         trainer.fit(model, datamodule=dm, ckpt_path=str(resume) if resume else None)
-    except Exception as e:
-        # torch.compile compiles at the first step: an op it cannot compile fails here
-        err = _compile_error(e) if cfg.compile else None
-        if err is None:
-            raise
-        raise err from None
 
 
 def _summary(
