@@ -41,7 +41,7 @@ def test_the_pixel_encoder_learns_the_gap_bins(tiny_dataset: Path, kind: str) ->
     cat = load_catalog(tiny_dataset)
     frames = stage_frames(cat, None, kind)
     assert frames.shape[1:] == ((42, 42) if kind == "pixels" else (84, 84, 3))
-    # batch 32: half the time of 64, and seed 0 still ends under 0.8 of its start (0.63, 0.70)
+    # batch 32: half the time of 64 (round 23), and seed 0 still passes the bound below
     c = {"hidden": 32, "encoder_batch": 32, "encoder_lr": 1e-3, "encoder": kind}
     cfg = ReachConfig(encoder_steps=120, **c)
     encoder, losses = train_encoder(frames, segment_spans(cat), cfg, seed=0, dim=32)

@@ -11,7 +11,9 @@ Positive control: the same table for the runs' trials with the episode labels sh
 each run (``--shuffle``) must spread the failures over the episodes.
 
 It also counts the failures that end in the right place facing the wrong way, and how many
-of those end on a blocked move (round 22: the homing's turn after a blocked step).
+of those end on a blocked move (round 22: the homing's turn after a blocked step), and the
+failures that end inside the success region without a stop (round 23: the robot turned in
+place at the goal until the action limit).
 
 ``--offsets EPISODES`` (the runs' episode file) also says where the goal nodes more than 0.4 m
 off lie on the episodes under half, in the goal's own frame (forward along its heading,
@@ -98,6 +100,14 @@ def turned_away(trials: list[dict]) -> None:
     blocked = sum(t["trajectory"][-1] == t["trajectory"][-2] for t in away)
     print(f"failures in place but facing over {ecfg.success_deg:g} deg off: {len(away)} of "
           f"{len(trials)} trials, {blocked} of them ending on a blocked move")  # fmt: skip
+    inside = [
+        t for t in trials
+        if not t["stopped"] and t["final_m"] <= ecfg.success_m
+        and t["final_deg"] <= ecfg.success_deg
+    ]  # fmt: skip
+    steps = ", ".join(str(t["steps"]) for t in inside) or "none"
+    print(f"failures inside the success region without a stop: {len(inside)} of {len(trials)} "
+          f"trials, after {steps} actions")  # fmt: skip
 
 
 def offsets(trials: list[dict], worst: list[str], episodes: str, data: Path) -> None:
