@@ -1,20 +1,26 @@
-"""Can a policy on φ find far goals when its labels point along the map? (issue 8)
+"""Can a policy on φ find far goals when its labels point the way? (issue 8)
 
     python scripts/probes/policy_graph.py runs/px-ours-s0/checkpoints/last.ckpt \
-        --out results/probes/policy-graph-s0
+        --out results/probes/policy-graph-s0 --labels map --goals 2000 --arm phi
 
 The README's reading of the policy ablation is that far goals need what the nav stack has and
 the policy lacks, a map: behaviour cloning of a random walk says where the goal is only over
 its last few steps. This probe gives the policy the map's word instead. For goal frames drawn
-from the training segments, the nav stack's graph of the same checkpoint (recorded actions and
-learned loop closures, ``make_nav_agent``; no pose is read) gives every frame's cheapest path
-cost to the goal and the set of actions that start a cheapest path (a loop closure is followed
-one hop). A fresh memoryless policy (``models.MLPPolicy``, the fit's ``policy_net=mlp``, no
-previous action) is trained on (φ(frame), φ(goal)) -> that set, on the frozen φ of the
-checkpoint. Arms (``--arm``):
+from the training segments (and a fifth as many from the validation segments, to score), the
+nav stack of the same checkpoint (``make_nav_agent``; no pose is read) gives every frame the
+set of moves that start a shortest way to the goal frame, and the actions on that way
+(``--labels``):
 
-- ``phi``: the policy as above;
-- ``no-goal``: the goal zeroed, the control: what the frame alone says about the action;
+- ``map``: the drive's lattice on the metric map (map_drive.py: the free space of the frames'
+  map poses, the drive's goal tolerances);
+- ``graph``: the cheapest path through the graph of recorded actions and learned loop closures
+  (a closure followed one hop). It follows the explorer's segments.
+
+A fresh policy is trained on (features of the frame, of the goal) -> that set, on the frozen
+features of the checkpoint, with no previous action. Arms (``--arm``):
+
+- ``phi``: ``models.MLPPolicy`` (the fit's ``policy_net=mlp``) on φ;
+- ``no-goal``: the same with the goal zeroed, the control: what the frame alone says;
 - ``phi-wide``: φ through the wider net of ``WideNet``: is it the policy's capacity?
 - ``emb-wide``: the nav stack's own unit features (the reach stage's pixel embeddings, which
   it localises by) through the same wide net: is it the representation?
@@ -24,12 +30,15 @@ checkpoint. Arms (``--arm``):
   not the recorded poses) in place of φ, through a wider net: how much of the labels a policy
   that knew where both are could learn.
 
-Printed: accuracy (the argmax in the optimal set) on validation-segment frames toward
-validation goals, by path cost. With ``phi`` it writes ``OUT/policy.ckpt``, the checkpoint with
-its policy replaced (``policy_net=mlp``, ``prev_action=none``), for the closed loop:
+Printed: accuracy (the argmax in the optimal set) on validation-segment frames toward the
+validation goals, by actions to the goal. It saves the net (``OUT/net-*.pt``, for
+policy_graph_loop.py) and, for ``phi`` and ``lstm``, ``OUT/policy-ARM.ckpt``: the checkpoint
+with its policy replaced (``policy_net``, ``prev_action=none``), for the policy agents:
 
-    vaimitate evaluate --agent ours --checkpoint OUT/policy.ckpt --episodes near \
+    vaimitate evaluate --agent ours --checkpoint OUT/policy-phi.ckpt --episodes near \
         --trials 5 --videos 0 --out OUT/near
+
+The figures and their reading: docs/policy-ablation.md, "Labels from the map".
 """
 
 from __future__ import annotations

@@ -30,14 +30,24 @@ from vaimitate.learn.reach_stage import embed
 from vaimitate.models.policy import MLPPolicy
 from vaimitate.navigate.agents import STOP, _tensor
 from vaimitate.navigate.evaluate import evaluate
+from vaimitate.navigate.macros import LEFT, RIGHT
 from vaimitate.navigate.scores import HeadScore
+
+UNDO = {RIGHT: LEFT, LEFT: RIGHT}
+"""the turn that undoes each turn"""
 
 
 class DistilledAgent:
     """A memoryless policy on (view features, goal features) with the heads' stop."""
 
-    def __init__(self, system, net: torch.nn.Module, arm: str, sample: bool) -> None:
+    def __init__(
+        self, system, net: torch.nn.Module, arm: str, sample: bool, turn_back: bool = True
+    ) -> None:
+        """turn_back False: never the turn that undoes the last action (the agent knows its
+        own actions): a memoryless greedy policy otherwise turns left and right at one
+        heading for the rest of the trial (31 of 40 near trials "spun in place")."""
         self.name, self.system, self.net, self.arm = f"distilled-{arm}", system, net, arm
+        self.turn_back, self.last = turn_back, -1
         self.heads = system.reach_heads
         self.scorer = HeadScore(system, self.heads)
         self.cfg, self.sample = NavConfig(), sample
@@ -54,7 +64,7 @@ class DistilledAgent:
         self.x_goal, self.u_goal = self._feat(goal)
         if self.arm == "no-goal":  # as it was trained: the goal zeroed
             self.x_goal = torch.zeros_like(self.x_goal)
-        self.run = 0
+        self.run, self.last = 0, -1
         self.generator.manual_seed(int(rng.integers(2**31)))
 
     def act(self, obs: np.ndarray) -> int:
@@ -68,10 +78,14 @@ class DistilledAgent:
                 logits = self.net(x, self.x_goal)
             else:
                 logits = self.net(x[:, None], self.x_goal, torch.full((1, 1), -1))[0][:, 0]
-        logits = logits[0, :3]  # a movement action: a no-op toward a goal is a stall
+        logits = logits[0, :3].clone()  # a movement action: a no-op toward a goal is a stall
+        if not self.turn_back and self.last in UNDO:
+            logits[UNDO[self.last]] = -torch.inf
         if self.sample:
-            return int(torch.multinomial(F.softmax(logits, -1), 1, generator=self.generator))
-        return int(logits.argmax())
+            self.last = int(torch.multinomial(F.softmax(logits, -1), 1, generator=self.generator))
+        else:
+            self.last = int(logits.argmax())
+        return self.last
 
 
 def main() -> None:
@@ -81,6 +95,7 @@ def main() -> None:
     ap.add_argument("--episodes", nargs="+", default=["near", "dev"])
     ap.add_argument("--trials", type=int, default=5)
     ap.add_argument("--sample", action="store_true", help="sample the action, not the argmax")
+    ap.add_argument("--no-turn-back", action="store_true", help="never undo the last turn")
     ap.add_argument("--out", type=Path, required=True)
     args = ap.parse_args()
     system = load_system(args.checkpoint)
@@ -91,7 +106,7 @@ def main() -> None:
     net = WideNet(dim) if arm.endswith("-wide") else MLPPolicy(dim)
     net.load_state_dict(saved["state"])
     net.eval()
-    agent = DistilledAgent(system, net, arm, args.sample)
+    agent = DistilledAgent(system, net, arm, args.sample, not args.no_turn_back)
     for episodes in args.episodes:
         cfg = EvalConfig(episodes=episodes, trials=args.trials)
         out = args.out / episodes
