@@ -20,7 +20,8 @@ A fresh policy is trained on (features of the frame, of the goal) -> that set, o
 features of the checkpoint, with no previous action. Arms (``--arm``):
 
 - ``phi``: ``models.MLPPolicy`` (the fit's ``policy_net=mlp``) on φ;
-- ``no-goal``: the same with the goal zeroed, the control: what the frame alone says;
+- ``no-goal``: the same with the goal zeroed, the control: what the frame alone says
+  (``no-goal-wide``: through ``WideNet``, the control of the wide arms);
 - ``phi-wide``: φ through the wider net of ``WideNet``: is it the policy's capacity?
 - ``emb-wide``: the nav stack's own unit features (the reach stage's pixel embeddings, which
   it localises by) through the same wide net: is it the representation?
@@ -230,9 +231,8 @@ class WideNet(nn.Module):
 def main() -> None:
     ap = parser()
     ap.add_argument("--out", type=Path, required=True)
-    ap.add_argument(
-        "--arm", choices=("phi", "lstm", "no-goal", "map", "phi-wide", "emb-wide"), default="phi"
-    )
+    arms = ("phi", "lstm", "no-goal", "no-goal-wide", "map", "phi-wide", "emb-wide")
+    ap.add_argument("--arm", choices=arms, default="phi")
     ap.add_argument("--labels", choices=("map", "graph"), default="map")
     ap.add_argument("--goals", type=int, default=3000)
     ap.add_argument(
@@ -287,15 +287,16 @@ def main() -> None:
         net: nn.Module = MapNet()
     else:
         x_all = torch.from_numpy(emb if args.arm == "emb-wide" else phi)
-        nets = {"lstm": Policy, "phi-wide": WideNet, "emb-wide": WideNet}
+        wide = ("phi-wide", "emb-wide", "no-goal-wide")
+        nets = {"lstm": Policy} | {arm: WideNet for arm in wide}
         net = nets.get(args.arm, MLPPolicy)(x_all.shape[1])
 
     def logits(f: np.ndarray, g: np.ndarray) -> torch.Tensor:
         """f: (B, T) frames, g: (B,) goal rows -> (B, T, 4)."""
         x, goal = x_all[f], x_all[goals[g]]
-        if args.arm == "no-goal":
+        if args.arm.startswith("no-goal"):
             goal = torch.zeros_like(goal)
-        if args.arm in ("map", "phi-wide", "emb-wide"):
+        if args.arm in ("map", "phi-wide", "emb-wide", "no-goal-wide"):
             return net(x, goal[:, None].expand_as(x))
         return net(x, goal, torch.full(f.shape, -1))[0]
 
