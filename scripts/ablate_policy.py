@@ -119,7 +119,11 @@ def finished(name: str, seed: int, episodes: list[str]) -> bool:
 
 
 def successes(r: dict) -> str:
-    return f"{r['successes']}/{r['trials']} [{r['ci95'][0]:.2f}, {r['ci95'][1]:.2f}]"
+    """k/n [Wilson interval] of an evaluate row, from the counts: its ``ci95`` is rounded to
+    three places, and rounding that again to two put 2/50's 0.1346 at 0.14."""
+    k, n = r["successes"], r["trials"]
+    lo, hi = wilson(k, n)
+    return f"{k}/{n} [{lo:.2f}, {hi:.2f}]"
 
 
 def row_cells(

@@ -7,7 +7,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "scripts" / "probes"))
 
-from policy_graph import labels, optimal_actions, path_actions  # noqa: E402
+from policy_graph import graph_labels, optimal_actions, path_actions  # noqa: E402
 
 from vaimitate.learn.odometry import FORWARD, LEFT  # noqa: E402
 from vaimitate.navigate.memory import TopoMemory  # noqa: E402
@@ -31,7 +31,7 @@ def test_optimal_moves_follow_a_closure_one_hop():
 
 def test_actions_on_the_path_leave_out_closures():
     graph = _graph()
-    masks, hops = labels(graph, np.array([6]))
+    masks, hops = graph_labels(graph, np.array([6]))
     assert hops[0].tolist()[:3] == [3, 2, 1]  # 0 -> 1 -> 2 ~ 5 -> 6: three moves
     assert hops[0, 4] == 2 and hops[0, 5] == 1 and hops[0, 6] == 0
     assert hops[0, 3] == 65535  # no way from the dead end

@@ -28,8 +28,8 @@ features of the checkpoint, with no previous action. Arms (``--arm``):
 - ``lstm``: the paper's LSTM policy on windows of T frames of a segment toward one goal,
   every step labelled;
 - ``map``: the positive control, the *map* poses of frame and goal (the stack's pose graph,
-  not the recorded poses) in place of φ, through a wider net: how much of the labels a policy
-  that knew where both are could learn.
+  not the recorded poses) in place of φ, through ``WideNet`` (512 wide, no difference): how
+  much of the labels a policy that knew where both are could learn.
 
 Printed: accuracy (the argmax in the optimal set) on validation-segment frames toward the
 validation goals, by actions to the goal. It saves the net (``OUT/net-*.pt``, for
@@ -66,6 +66,11 @@ BINS = (0, 2, 5, 10, 20, 40, 60, 100)
 """bins of the report: actions on the cheapest path (loop closures are no action)"""
 
 
+def bit_mask(hit: np.ndarray) -> np.ndarray:
+    """(F, 3) bool, a column per action (0 forward, 1 right, 2 left) -> (F,) uint8 bit masks."""
+    return (hit * np.array([1, 2, 4])).sum(1).astype(np.uint8)
+
+
 def optimal_actions(graph: TopoMemory, to_goal: np.ndarray) -> np.ndarray:
     """to_goal: (F,) path cost to one goal -> (F,) uint8 bit mask of the actions (0 forward,
     1 right, 2 left) that start a cheapest path; a loop closure is followed one hop (its
@@ -82,8 +87,7 @@ def optimal_actions(graph: TopoMemory, to_goal: np.ndarray) -> np.ndarray:
     np.minimum.at(q1, src[same], w[same][:, None] + q[dst[same]])
     best = q1.min(1)
     ok = np.isfinite(best) & (to_goal > 0)
-    hit = (q1 <= best[:, None] + 1e-6) & ok[:, None]
-    return (hit * np.array([1, 2, 4])).sum(1).astype(np.uint8)
+    return bit_mask((q1 <= best[:, None] + 1e-6) & ok[:, None])
 
 
 def path_actions(to_goal: np.ndarray, nxt: np.ndarray) -> np.ndarray:
@@ -102,7 +106,7 @@ def path_actions(to_goal: np.ndarray, nxt: np.ndarray) -> np.ndarray:
     return inc
 
 
-def labels(graph: TopoMemory, goals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def graph_labels(graph: TopoMemory, goals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """goals: (G,) frames -> (G, F) uint8 optimal-action masks and (G, F) uint16 actions on
     the cheapest path (65535 where there is none)."""
     masks = np.zeros((len(goals), graph.cost.shape[0]), np.uint8)
@@ -143,14 +147,15 @@ def lattice_labels(
         here = np.where(on, v[state], np.inf)
         ok = np.isfinite(here) & (here > 0)
         hit = (q <= q.min(1, keepdims=True) + 1e-6) & np.isfinite(q) & ok[:, None]
-        masks[k] = (hit * np.array([1, 2, 4])).sum(1)
+        masks[k] = bit_mask(hit)
         hops[k] = np.where(ok, np.minimum(np.round(here), 65534), 65535)
     return masks, hops
 
 
-def window_starts(cat_segment: np.ndarray, action: np.ndarray, keep: np.ndarray, T: int):
+def every_start(cat_segment: np.ndarray, action: np.ndarray, keep: np.ndarray, T: int):
     """(S,) frames s of the ``keep`` segments whose s .. s + T - 1 lie in one segment and
-    each have an action (a segment's last frame has none)."""
+    each have an action (a segment's last frame has none): windows at every offset, unlike
+    the fit's non-overlapping ``datamodule.window_starts``."""
     s = np.arange(len(action) - T + 1)
     ok = (cat_segment[s + T - 1] == cat_segment[s]) & (action[s + T - 1] >= 0)
     return s[ok & np.isin(cat_segment[s], keep)]
@@ -198,26 +203,16 @@ def set_loss(logits: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
     return -torch.logsumexp(logp[lab], -1).mean()
 
 
-class MapNet(nn.Module):
-    """The positive control: map poses (x, y, cos, sin) of frame and goal -> 4 logits."""
-
-    def __init__(self, width: int = 512) -> None:
-        super().__init__()
-        self.net = nn.Sequential(
-            nn.Linear(8, width), nn.ELU(), nn.Linear(width, width), nn.ELU(), nn.Linear(width, 4)
-        )
-
-    def forward(self, x: torch.Tensor, g: torch.Tensor) -> torch.Tensor:
-        return self.net(torch.cat([x, g], -1))
-
-
 class WideNet(nn.Module):
-    """The capacity check: [x, g, g - x] -> two ELU layers of ``width`` -> 4 logits."""
+    """[x, g, g - x] (``diff`` False: [x, g]) -> two ELU layers of ``width`` -> 4 logits: the
+    capacity check on features, and (``width=512, diff=False`` on map poses) the positive
+    control."""
 
-    def __init__(self, dim: int, width: int = 1024) -> None:
+    def __init__(self, dim: int, width: int = 1024, diff: bool = True) -> None:
         super().__init__()
+        self.diff = diff
         self.net = nn.Sequential(
-            nn.Linear(3 * dim, width),
+            nn.Linear((3 if diff else 2) * dim, width),
             nn.ELU(),
             nn.Linear(width, width),
             nn.ELU(),
@@ -225,7 +220,8 @@ class WideNet(nn.Module):
         )
 
     def forward(self, x: torch.Tensor, g: torch.Tensor) -> torch.Tensor:
-        return self.net(torch.cat([x, g, g - x], -1))
+        """x, g: (..., D) -> (..., 4)."""
+        return self.net(torch.cat([x, g, g - x] if self.diff else [x, g], -1))
 
 
 def main() -> None:
@@ -266,11 +262,11 @@ def main() -> None:
     if cache.is_file():
         with np.load(cache) as z:
             masks, hops = z["masks"], z["hops"]
-    elif args.labels == "graph":
-        masks, hops = labels(graph, goals)
-        np.savez(cache, masks=masks, hops=hops)
     else:
-        masks, hops = lattice_labels(agent, goals, cfg)
+        if args.labels == "graph":
+            masks, hops = graph_labels(graph, goals)
+        else:
+            masks, hops = lattice_labels(agent, goals, cfg)
         np.savez(cache, masks=masks, hops=hops)
     print(f"labels for {len(goals)} goals over {len(seg)} frames in {time.time() - t0:.0f} s")
     finite = hops[(hops < 65535) & (hops > 0)]
@@ -278,25 +274,25 @@ def main() -> None:
     g_train, g_val = np.arange(args.goals), np.arange(args.goals, len(goals))
 
     T = system.cfg.window if args.arm == "lstm" else 1
-    train_s = window_starts(seg, cat.action, dm.train_seg, T)
-    val_s = window_starts(seg, cat.action, dm.val_seg, T)
+    train_s = every_start(seg, cat.action, dm.train_seg, T)
+    val_s = every_start(seg, cat.action, dm.val_seg, T)
     if args.arm == "map":
         pose = agent.map_pose  # the stack's pose graph: learned, no recorded pose
         feats = np.concatenate([pose[:, :2], np.cos(pose[:, 2:]), np.sin(pose[:, 2:])], 1)
-        x_all = torch.from_numpy(feats.astype(np.float32))
-        net: nn.Module = MapNet()
+        x_all = torch.from_numpy(feats.astype(np.float32))  # (F, 4): x, y, cos, sin
+        net: nn.Module = WideNet(4, width=512, diff=False)
     else:
         x_all = torch.from_numpy(emb if args.arm == "emb-wide" else phi)
-        wide = ("phi-wide", "emb-wide", "no-goal-wide")
-        nets = {"lstm": Policy} | {arm: WideNet for arm in wide}
-        net = nets.get(args.arm, MLPPolicy)(x_all.shape[1])
+        net = {"phi": MLPPolicy, "no-goal": MLPPolicy, "lstm": Policy}.get(args.arm, WideNet)(
+            x_all.shape[1]
+        )
 
     def logits(f: np.ndarray, g: np.ndarray) -> torch.Tensor:
         """f: (B, T) frames, g: (B,) goal rows -> (B, T, 4)."""
         x, goal = x_all[f], x_all[goals[g]]
         if args.arm.startswith("no-goal"):
             goal = torch.zeros_like(goal)
-        if args.arm in ("map", "phi-wide", "emb-wide", "no-goal-wide"):
+        if isinstance(net, WideNet):  # no sequence, no previous action
             return net(x, goal[:, None].expand_as(x))
         return net(x, goal, torch.full(f.shape, -1))[0]
 

@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 import torch
 import torch.nn.functional as F
-from policy_graph import MapNet, WideNet  # scripts/probes/policy_graph.py
+from policy_graph import WideNet  # scripts/probes/policy_graph.py
 
 from vaimitate.config import EvalConfig, NavConfig
 from vaimitate.learn.fit import load_system
@@ -74,7 +74,7 @@ class DistilledAgent:
         if self.run >= self.cfg.stop_steps:
             return STOP
         with torch.no_grad():
-            if isinstance(self.net, (WideNet, MapNet)):
+            if isinstance(self.net, WideNet):
                 logits = self.net(x, self.x_goal)
             else:
                 logits = self.net(x[:, None], self.x_goal, torch.full((1, 1), -1))[0][:, 0]
