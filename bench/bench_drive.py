@@ -24,7 +24,7 @@ import numpy as np
 
 from vaimitate.config import NavConfig
 from vaimitate.data.frames import load_catalog
-from vaimitate.learn.fit import load_system
+from vaimitate.learn.checkpoint import load_system
 from vaimitate.learn.reach_stage import reads_rgb, stage_frames
 from vaimitate.navigate.nav_build import make_nav_agent
 

@@ -28,7 +28,7 @@ from vaimitate.data.collect import collect
 from vaimitate.data.frames import MemoryFrames, cache_path, load_catalog
 from vaimitate.data.manifest import write_manifest
 from vaimitate.data.validate import DatasetError
-from vaimitate.learn.fit import load_system
+from vaimitate.learn.checkpoint import load_system
 from vaimitate.sim.camera import to_model_view
 
 runner = CliRunner()

@@ -14,7 +14,7 @@ from typer.testing import CliRunner
 
 from vaimitate.cli import app
 from vaimitate.config import EvalConfig
-from vaimitate.learn.fit import load_system
+from vaimitate.learn.checkpoint import load_system
 from vaimitate.navigate.agents import LearnedAgent, OracleAgent, RandomAgent, StopAtOnce, Stopper
 from vaimitate.navigate.episodes import (
     Episode,

@@ -16,7 +16,8 @@ from typer.testing import CliRunner
 
 from vaimitate.cli import CONFIGS, app
 from vaimitate.config import FitConfig, from_dict, load, merge, read_yaml, to_dict
-from vaimitate.learn.fit import FitError, fit, load_system
+from vaimitate.learn.checkpoint import FitError, load_system
+from vaimitate.learn.fit import fit
 
 TINY = load(FitConfig, CONFIGS / "fit" / "tiny.yaml")
 runner = CliRunner()

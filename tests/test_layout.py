@@ -7,7 +7,7 @@ from pathlib import Path
 
 import torch
 
-from vaimitate.learn.fit import load_system
+from vaimitate.learn.checkpoint import load_system
 
 PKG = Path(__file__).resolve().parents[1] / "vaimitate"
 # cli -> navigate -> learn -> {models, data} -> sim, config under everything

@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from vaimitate.config import NavConfig
-from vaimitate.learn.fit import load_system
+from vaimitate.learn.checkpoint import load_system
 from vaimitate.navigate.agents import STOP
 from vaimitate.navigate.map_home import (
     FORWARD,

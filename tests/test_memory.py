@@ -13,7 +13,7 @@ from typer.testing import CliRunner
 
 from vaimitate.cli import app
 from vaimitate.config import NavConfig
-from vaimitate.learn.fit import load_system
+from vaimitate.learn.checkpoint import load_system
 from vaimitate.navigate import graph
 from vaimitate.navigate.memory import SAME_PLACE, TopoMemory
 from vaimitate.navigate.nav_build import make_nav_agent

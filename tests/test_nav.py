@@ -14,7 +14,7 @@ from typer.testing import CliRunner
 from vaimitate.cli import app
 from vaimitate.config import FitConfig, NavConfig, ReachConfig
 from vaimitate.data.frames import load_catalog
-from vaimitate.learn.fit import load_system
+from vaimitate.learn.checkpoint import load_system
 from vaimitate.learn.odometry import catalog_odometry
 from vaimitate.learn.reach import FAR, Frames, controller_pairs, reach_pairs
 from vaimitate.learn.system import VARSystem
@@ -24,9 +24,9 @@ from vaimitate.navigate.goal import attach_goal
 from vaimitate.navigate.graph import per_frame, verified_closures
 from vaimitate.navigate.map_home import carry
 from vaimitate.navigate.memory import TopoMemory
-from vaimitate.navigate.nav_agent import FAILED, FORWARD
 from vaimitate.navigate.nav_build import make_nav_agent
 from vaimitate.navigate.neighbours import mutual_neighbours
+from vaimitate.navigate.plan_edges import FAILED, FORWARD
 from vaimitate.navigate.scores import FeatureScore
 from vaimitate.sim.camera import to_model_view
 from vaimitate.sim.world import World

@@ -25,7 +25,7 @@ from vaimitate.config import (
 from vaimitate.data.collect import collect
 from vaimitate.data.datamodule import segment_spans
 from vaimitate.data.frames import MemoryFrames, load_catalog, rgb_frames
-from vaimitate.learn.fit import load_system
+from vaimitate.learn.checkpoint import load_system
 from vaimitate.learn.reach import unit_features
 from vaimitate.learn.reach_stage import embed, stage_frames, train_encoder
 from vaimitate.navigate.episodes import load_episodes

@@ -31,7 +31,7 @@ import torch
 
 from vaimitate.config import NavConfig
 from vaimitate.data.frames import load_catalog
-from vaimitate.learn.fit import load_system
+from vaimitate.learn.checkpoint import load_system
 from vaimitate.navigate.graph import per_frame, verified_closures
 from vaimitate.navigate.nav_build import node_features
 from vaimitate.navigate.neighbours import coarse_dtype, mutual_neighbours, nearest

@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from vaimitate.data.frames import load_catalog
-from vaimitate.learn.fit import load_system
+from vaimitate.learn.checkpoint import load_system
 from vaimitate.navigate.diagnosis import pose_error
 from vaimitate.navigate.nav_build import node_features
 from vaimitate.navigate.neighbours import mutual_neighbours

@@ -26,7 +26,7 @@ import numpy as np
 
 from vaimitate.config import NavConfig
 from vaimitate.data.frames import load_catalog
-from vaimitate.learn.fit import load_system
+from vaimitate.learn.checkpoint import load_system
 from vaimitate.navigate.diagnosis import pose_error
 from vaimitate.navigate.graph import offset_scores, per_frame
 from vaimitate.navigate.nav_build import node_features

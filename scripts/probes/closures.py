@@ -23,7 +23,7 @@ from scipy.sparse import csgraph
 
 from vaimitate.config import NavConfig
 from vaimitate.data.frames import load_catalog
-from vaimitate.learn.fit import load_system
+from vaimitate.learn.checkpoint import load_system
 from vaimitate.navigate.diagnosis import pose_error
 from vaimitate.navigate.graph import verify
 from vaimitate.navigate.memory import TopoMemory

@@ -11,7 +11,7 @@ import numpy as np
 
 from vaimitate.config import NavConfig
 from vaimitate.data.datamodule import WindowDataModule
-from vaimitate.learn.fit import load_system
+from vaimitate.learn.checkpoint import load_system
 from vaimitate.learn.system import VARSystem
 from vaimitate.navigate.episodes import Episode, load_episodes
 from vaimitate.navigate.nav_build import make_nav_agent

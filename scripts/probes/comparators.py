@@ -32,7 +32,7 @@ import numpy as np
 import torch
 
 from vaimitate.config import EvalConfig
-from vaimitate.learn.fit import load_system
+from vaimitate.learn.checkpoint import load_system
 from vaimitate.learn.reach_stage import view_features
 from vaimitate.sim.camera import to_model_view
 from vaimitate.sim.world import world_from_description

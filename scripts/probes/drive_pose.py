@@ -21,7 +21,7 @@ import numpy as np
 
 from vaimitate.config import ConfigError, EvalConfig, NavConfig, load
 from vaimitate.data.frames import load_catalog
-from vaimitate.learn.fit import load_system
+from vaimitate.learn.checkpoint import load_system
 from vaimitate.navigate.episodes import load_episodes
 from vaimitate.navigate.nav_build import data_folder, make_nav_agent
 from vaimitate.navigate.trials import run_trial

@@ -23,7 +23,7 @@ import numpy as np
 import torch
 
 from vaimitate.config import EvalConfig
-from vaimitate.learn.fit import load_system
+from vaimitate.learn.checkpoint import load_system
 from vaimitate.learn.reach_stage import reads_rgb, view_features
 from vaimitate.sim.camera import to_model_view
 

@@ -38,7 +38,7 @@ import numpy as np
 
 from vaimitate.config import EvalConfig, NavConfig
 from vaimitate.data.frames import load_catalog
-from vaimitate.learn.fit import load_system
+from vaimitate.learn.checkpoint import load_system
 from vaimitate.navigate.diagnosis import pose_error
 from vaimitate.navigate.episodes import load_episodes
 from vaimitate.navigate.goal import attach_goal, goal_scores

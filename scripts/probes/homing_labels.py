@@ -27,7 +27,7 @@ import torch
 
 from vaimitate.config import ACTION_NAMES, FitConfig
 from vaimitate.data.datamodule import WindowDataModule, window_starts
-from vaimitate.learn.fit import load_system
+from vaimitate.learn.checkpoint import load_system
 from vaimitate.learn.homing import homing_actions
 from vaimitate.learn.odometry import env_steps
 

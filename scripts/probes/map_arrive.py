@@ -34,7 +34,7 @@ from pathlib import Path
 import numpy as np
 
 from vaimitate.config import EvalConfig
-from vaimitate.learn.fit import load_system
+from vaimitate.learn.checkpoint import load_system
 from vaimitate.navigate.diagnosis import pose_error
 from vaimitate.navigate.map_home import goal_place, homing_moves, plan_home
 from vaimitate.navigate.nav_build import make_nav_agent

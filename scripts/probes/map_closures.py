@@ -29,7 +29,7 @@ from scipy.sparse import csgraph
 
 from vaimitate.config import NavConfig
 from vaimitate.data.frames import load_catalog
-from vaimitate.learn.fit import load_system
+from vaimitate.learn.checkpoint import load_system
 from vaimitate.learn.odometry import catalog_odometry
 from vaimitate.navigate import posegraph
 from vaimitate.navigate.diagnosis import CLOSURE_DEG, CLOSURE_M, pose_error

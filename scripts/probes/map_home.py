@@ -33,7 +33,7 @@ import numpy as np
 
 from vaimitate.config import EvalConfig
 from vaimitate.data.frames import load_catalog
-from vaimitate.learn.fit import load_system
+from vaimitate.learn.checkpoint import load_system
 from vaimitate.learn.odometry import catalog_odometry
 from vaimitate.navigate import posegraph
 from vaimitate.navigate.diagnosis import pose_error

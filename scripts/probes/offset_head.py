@@ -41,7 +41,7 @@ from torch import nn
 from vaimitate.config import EvalConfig
 from vaimitate.data.datamodule import segment_spans, split_segments
 from vaimitate.data.frames import MemoryFrames, load_catalog
-from vaimitate.learn.fit import load_system
+from vaimitate.learn.checkpoint import load_system
 from vaimitate.learn.odometry import catalog_odometry
 from vaimitate.learn.reach import Frames, _auc
 from vaimitate.navigate.diagnosis import pose_error

@@ -20,7 +20,7 @@ import numpy as np
 
 from vaimitate.config import NavConfig
 from vaimitate.data.frames import load_catalog
-from vaimitate.learn.fit import load_system
+from vaimitate.learn.checkpoint import load_system
 from vaimitate.navigate.diagnosis import pose_error
 from vaimitate.navigate.episodes import load_episodes
 from vaimitate.navigate.graph import build_graph

@@ -25,7 +25,7 @@ import torch.nn.functional as F
 from policy_graph import WideNet  # scripts/probes/policy_graph.py
 
 from vaimitate.config import EvalConfig, NavConfig
-from vaimitate.learn.fit import load_system
+from vaimitate.learn.checkpoint import load_system
 from vaimitate.learn.reach_stage import embed
 from vaimitate.models.policy import MLPPolicy
 from vaimitate.navigate.agents import STOP, _tensor

@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from vaimitate.config import EvalConfig, NavConfig
-from vaimitate.learn.fit import load_system
+from vaimitate.learn.checkpoint import load_system
 from vaimitate.navigate.nav_build import make_nav_agent
 from vaimitate.sim.camera import to_model_view
 from vaimitate.sim.world import world_from_description

@@ -36,7 +36,7 @@ import numpy as np
 import torch
 
 from vaimitate.config import EvalConfig
-from vaimitate.learn.fit import load_system
+from vaimitate.learn.checkpoint import load_system
 from vaimitate.learn.reach_stage import view_features
 from vaimitate.navigate.diagnosis import pose_error
 from vaimitate.sim.camera import to_model_view

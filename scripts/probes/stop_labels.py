@@ -20,7 +20,7 @@ from pathlib import Path
 import torch
 
 from vaimitate.data.datamodule import WindowDataModule
-from vaimitate.learn.fit import load_system
+from vaimitate.learn.checkpoint import load_system
 from vaimitate.learn.threshold import PAIR_LABELS, STOP_RULES, across_pairs, labelled_pairs
 
 

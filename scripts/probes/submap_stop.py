@@ -38,7 +38,7 @@ import numpy as np
 
 from vaimitate.config import EvalConfig
 from vaimitate.data.frames import load_catalog
-from vaimitate.learn.fit import load_system
+from vaimitate.learn.checkpoint import load_system
 from vaimitate.learn.odometry import catalog_odometry
 from vaimitate.learn.reach_stage import reads_rgb, view_features
 from vaimitate.navigate.diagnosis import pose_error

@@ -34,7 +34,7 @@ from torch import nn
 from vaimitate.config import ReachConfig, from_dict
 from vaimitate.data.datamodule import segment_spans, split_segments
 from vaimitate.data.frames import MemoryFrames, load_catalog
-from vaimitate.learn.fit import load_system
+from vaimitate.learn.checkpoint import load_system
 from vaimitate.learn.reach import Frames, _auc, reach_pairs
 from vaimitate.models.reach import PixelEncoder, ReachHead
 

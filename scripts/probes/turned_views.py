@@ -30,7 +30,7 @@ import numpy as np
 
 from vaimitate.config import EvalConfig, NavConfig
 from vaimitate.data.frames import load_catalog
-from vaimitate.learn.fit import load_system
+from vaimitate.learn.checkpoint import load_system
 from vaimitate.learn.odometry import catalog_odometry
 from vaimitate.learn.reach_stage import view_features
 from vaimitate.navigate.nav_build import data_folder, make_nav_agent

@@ -30,25 +30,19 @@ import yaml
 from lightning.pytorch.callbacks import ModelCheckpoint, ProgressBar
 from lightning.pytorch.loggers import CSVLogger
 
-from vaimitate.config import FitConfig, from_dict, to_dict
+from vaimitate.config import FitConfig, to_dict
 from vaimitate.data.datamodule import WindowDataModule, fewest_windows
 from vaimitate.data.frames import load_catalog
+from vaimitate.learn.checkpoint import FitError, cfg_from_checkpoint, check_resume, load_system
 from vaimitate.learn.progress import progress_callbacks, quiet
 from vaimitate.learn.reach import check_reach_config
-from vaimitate.learn.reach_stage import fit_reach, load_heads, save_heads, stage_frames
+from vaimitate.learn.reach_stage import fit_reach, save_heads, stage_frames
 from vaimitate.learn.system import FORWARD_LOSSES, MODELS, VARSystem
 from vaimitate.models import FUSIONS
-
-
-class FitError(ValueError):
-    """A fit that cannot start: the message names the problem."""
-
 
 STAGES = ("all", "main", "reach")
 """`fit --stage`: both stages, the main fit only, or the reach stage on a checkpoint"""
 
-# the keys that make two runs' weights interchangeable: a resume must not change them
-ARCHITECTURE = ("model", "fusion", "loss", "dim", "window")
 PRECISIONS = ("32-true", "bf16-mixed")
 
 
@@ -66,37 +60,6 @@ def check_variants(cfg: FitConfig) -> None:
 def run_name(cfg: FitConfig) -> str:
     variant = cfg.model if cfg.model == "inverse" else f"{cfg.model}-{cfg.fusion}-{cfg.loss}"
     return f"{datetime.now():%Y%m%d-%H%M%S}-{variant}-s{cfg.seed}"
-
-
-def read_checkpoint_meta(path: Path) -> dict[str, Any]:
-    """The hyper-parameters stored in a checkpoint, or a FitError saying why it is unusable."""
-    path = Path(path)
-    if not path.is_file():
-        raise FitError(f"checkpoint {path} does not exist")
-    try:
-        ckpt = torch.load(path, map_location="cpu", weights_only=False)
-        return ckpt["hyper_parameters"]
-    except Exception as e:  # noqa: BLE001 - any unreadable file is the same error to a user
-        raise FitError(
-            f"checkpoint {path} is not a vaimitate checkpoint ({type(e).__name__})"
-        ) from None
-
-
-def check_resume(path: Path, cfg: FitConfig, fingerprint: str) -> None:
-    meta = read_checkpoint_meta(path)
-    old = meta.get("cfg") or {}
-    diff = [k for k in ARCHITECTURE if old.get(k) != getattr(cfg, k)]
-    if diff:
-        raise FitError(
-            f"checkpoint {path} is from an incompatible run: "
-            + ", ".join(f"{k}={old.get(k)!r} (now {getattr(cfg, k)!r})" for k in diff)
-        )
-    if meta.get("data_fingerprint") != fingerprint:
-        raise FitError(
-            f"checkpoint {path} was trained on a different dataset "
-            f"(fingerprint {str(meta.get('data_fingerprint'))[:12]}, "
-            f"now {fingerprint[:12]})"
-        )
 
 
 def fit(
@@ -297,19 +260,3 @@ def _summary(
         "goal_use": model.goal_use_figures or None,
     }
     (run / "summary.json").write_text(json.dumps(summary, indent=1))
-
-
-def load_system(path: Path) -> VARSystem:
-    """A trained system from a checkpoint alone (config, env, fingerprint and threshold)."""
-    read_checkpoint_meta(path)
-    system = VARSystem.load_from_checkpoint(path, map_location="cpu")
-    system.eval()
-    ckpt = torch.load(path, map_location="cpu", weights_only=False)
-    found = load_heads(ckpt, system.cfg.dim)
-    # the reach stage's heads (None for a checkpoint without them); not part of the state_dict
-    system.__dict__["reach_heads"] = found[0] if found else None
-    return system
-
-
-def cfg_from_checkpoint(path: Path) -> FitConfig:
-    return from_dict(FitConfig, read_checkpoint_meta(path)["cfg"])

@@ -9,34 +9,29 @@ Per batch of B windows of T transitions (eq. 11, plus the policy's action cross-
 
 where L_F is the forward loss named by ``cfg.loss`` (``FORWARD_LOSSES``). The Inverse baseline
 learns no forward model and no policy: its loss is L_I alone. Validation also fits the stop
-threshold (``vaimitate.learn.threshold``) and keeps it in the ``stop_threshold`` buffer, so every
-checkpoint carries it.
+threshold (learn/stop_pairs.py, learn/threshold.py) and keeps it in the ``stop_threshold``
+buffer, so every checkpoint carries it. What an agent calls is in learn/inference.py.
 """
 
 from __future__ import annotations
 
-from typing import Any, NamedTuple
+from typing import Any
 
 import lightning as L
 import torch
 from lightning.pytorch.utilities import rank_zero_warn
-from torch import Tensor, nn
-from torchmetrics import MeanMetric
-from torchmetrics.classification import MulticlassAccuracy
+from torch import Tensor
 
 from vaimitate.config import FitConfig, from_dict, to_dict
 from vaimitate.data.batch import Window
 from vaimitate.learn import losses
 from vaimitate.learn.goal_use import GoalUse, horizon_weights, window_horizons
 from vaimitate.learn.homing import homing_actions
+from vaimitate.learn.inference import Inference
 from vaimitate.learn.objective import FORWARD_LOSSES, Terms, weighted_sum
 from vaimitate.learn.odometry import env_steps
-from vaimitate.learn.threshold import (
-    STOP_RULES,
-    gather_1d,
-    labelled_pairs,
-    unit_distance,
-)
+from vaimitate.learn.outputs import PROG_BAR, StepOutput, stage_metrics
+from vaimitate.learn.stop_pairs import StopPairs
 from vaimitate.learn.variants import MODELS, check_fit_config
 from vaimitate.models import (
     N_ACTIONS,
@@ -44,52 +39,18 @@ from vaimitate.models import (
     InverseModel,
     LSTMState,
     carried_state,
-    frames_to_float,
     init_weights,
 )
 
-PROG_BAR = {"loss", "forward", "inverse", "action", "inverse_acc", "policy_acc"}
 
-
-class StepOutput(NamedTuple):
-    """What one batch gives; N = B*T transitions."""
-
-    loss: Tensor
-    terms: dict[str, Tensor]
-    """unweighted named terms: forward, forward_regression, ..., inverse, consistency, action,
-    next_goal (with next_goal_weight > 0)"""
-    phi: Tensor
-    """(B, T+1, D) φ of every frame"""
-    action: Tensor
-    """(N,) the recorded actions"""
-    inverse_logits: Tensor
-    """(N, 4)"""
-    policy_logits: Tensor | None
-    """(N, 4), None for the Inverse baseline"""
-    forward_dist: Tensor | None
-    """(N, 4) ‖f(s_t, e_i) − φ(s_{t+1})‖² for each action i, None for the Inverse baseline"""
-    policy_state: LSTMState | None = None
-    """the policy's LSTM state after the window's last step (policy_state=carry keeps it)"""
-
-
-def _metrics(has_policy: bool) -> nn.ModuleDict:
-    found = {
-        "inverse_acc": MulticlassAccuracy(N_ACTIONS, average="micro"),
-        "feature_norm": MeanMetric(),
-    }
-    if has_policy:
-        found["policy_acc"] = MulticlassAccuracy(N_ACTIONS, average="micro")
-        # How often f(s_t, a_t) is the nearest of the four predictions to φ(s_{t+1}).
-        found["forward_top1"] = MulticlassAccuracy(N_ACTIONS, average="micro")
-    return nn.ModuleDict(found)
-
-
-class VARSystem(L.LightningModule):
+class VARSystem(Inference, L.LightningModule):
     """View-action representation learning: state model + inverse model + policy.
 
     cfg: the fit config (or its ``to_dict`` form, as a checkpoint stores it); env: the simulator
     settings the data came from; data_fingerprint: an id of the dataset. All three are saved as
     hyperparameters, so ``VARSystem.load_from_checkpoint(path)`` alone rebuilds the system.
+    What an agent calls (encode, at_goal, act, ...) is the ``Inference`` mixin's
+    (learn/inference.py).
     """
 
     def __init__(
@@ -120,17 +81,12 @@ class VARSystem(L.LightningModule):
         self.goal_use_figures: dict[str, Any] = {}
         # Stop when unit_distance(φ, φ_goal) < stop_threshold; NaN until validation fits it.
         self.register_buffer("stop_threshold", torch.tensor(float("nan")))
-        self.train_metrics = _metrics(variant.has_policy)
-        self.val_metrics = _metrics(variant.has_policy)
-        self._near: list[Tensor] = []
-        self._far: list[Tensor] = []
+        self.train_metrics = stage_metrics(variant.has_policy)
+        self.val_metrics = stage_metrics(variant.has_policy)
+        self._stop_pairs = StopPairs(cfg, env)
         self._carry: LSTMState | None = None  # policy_state=carry: the last batch's final state
 
     # ---- the objective ------------------------------------------------------------------------
-
-    def _trunk(self, frames: Tensor) -> Tensor:
-        """frames: (N, 1, 42, 42) uint8 -> the state model's trunk (pixels become floats here)."""
-        return self.state_model.trunk(frames_to_float(frames))
 
     def _prev_input(self, prev_action: Tensor) -> Tensor:
         """prev_action: (B, T) int64 -> what the policy is fed (−1 = none) under cfg.prev_action.
@@ -255,17 +211,7 @@ class VARSystem(L.LightningModule):
             hit = (out.policy_logits.detach().argmax(-1) == homing).float().mean()
             self.log("val/policy_acc_homing", hit, sync_dist=True, **kw)
         if not train:
-            near, far = labelled_pairs(
-                self.cfg.stop_pairs,
-                out.phi.detach(),
-                batch.pose,
-                batch.action,
-                self.env,
-                self.cfg.stop_m,
-                self.cfg.stop_deg,
-            )
-            self._near.append(near)
-            self._far.append(far)
+            self._stop_pairs.add(out.phi, batch.pose, batch.action)
         return out.loss
 
     def on_train_epoch_start(self) -> None:
@@ -288,7 +234,7 @@ class VARSystem(L.LightningModule):
     # ---- the stop threshold -------------------------------------------------------------------
 
     def on_validation_epoch_start(self) -> None:
-        self._near, self._far = [], []
+        self._stop_pairs.reset()
         self.goal_use.reset()
 
     def _log_goal_use(self) -> None:
@@ -306,16 +252,9 @@ class VARSystem(L.LightningModule):
 
     def on_validation_epoch_end(self) -> None:
         self._log_goal_use()
-        gather = (self.all_gather, self.trainer.world_size, self.device)
-        near, far = gather_1d(self._near, *gather), gather_1d(self._far, *gather)
-        self._near, self._far = [], []
-        rule = STOP_RULES[self.cfg.stop_rule]
-        found = rule(near.cpu(), far.cpu(), self.cfg.stop_far_rate)
+        found, counts = self._stop_pairs.cut(self.all_gather, self.trainer.world_size, self.device)
         if found is None:
-            rank_zero_warn(
-                f"no stop threshold fitted: no near or no far validation pairs "
-                f"({near.numel()} near, {far.numel()} far by {self.cfg.stop_pairs})"
-            )
+            rank_zero_warn(f"no stop threshold fitted, no near or no far val pairs: {counts}")
             return
         if not self.trainer.sanity_checking:
             self.stop_threshold.fill_(found.threshold)
@@ -338,52 +277,3 @@ class VARSystem(L.LightningModule):
         if self.global_rank > 0:
             self.generator.manual_seed(self.cfg.seed + self.global_rank)
             self.prev_generator.manual_seed(self.cfg.seed + 7919 + self.global_rank)
-
-    # ---- for evaluation -----------------------------------------------------------------------
-
-    @torch.no_grad()
-    def encode(self, obs: Tensor) -> Tensor:
-        """obs: (B, 1, 42, 42) uint8 -> φ (B, D)."""
-        return self.state_model.phi(self._trunk(obs.to(self.device)))
-
-    def goal_distance(self, phi: Tensor, phi_goal: Tensor) -> Tensor:
-        """phi, phi_goal: (B, D) -> (B,) the unit-feature distance the threshold applies to."""
-        return unit_distance(phi, phi_goal)
-
-    def at_goal(self, phi: Tensor, phi_goal: Tensor) -> Tensor:
-        """phi, phi_goal: (B, D) -> (B,) bool: stop here. Needs a calibrated threshold."""
-        if not torch.isfinite(self.stop_threshold):
-            raise RuntimeError("stop_threshold is not calibrated: run a validation epoch first")
-        return self.goal_distance(phi, phi_goal) < self.stop_threshold
-
-    @torch.no_grad()
-    def policy_step(
-        self, phi: Tensor, phi_goal: Tensor, prev_action: Tensor, state: LSTMState | None = None
-    ) -> tuple[Tensor, LSTMState | None]:
-        """phi, phi_goal: (B, D), prev_action: (B,) int64 (-1 = none) -> (logits (B, 4), state).
-
-        The Inverse baseline has no policy: its logits are g(φ, φ_goal), the action that the
-        inverse model thinks leads toward the goal, and the state stays None.
-        """
-        if self.policy is None:
-            return self.inverse(phi, phi_goal), state
-        if self.cfg.prev_action == "none":  # trained without it: feed what it was trained on
-            prev_action = torch.full_like(prev_action, -1)
-        return self.policy.step(phi, phi_goal, prev_action, state)
-
-    @torch.no_grad()
-    def act(
-        self,
-        phi: Tensor,
-        phi_goal: Tensor,
-        prev_action: Tensor,
-        state: LSTMState | None = None,
-        greedy: bool = False,
-        generator: torch.Generator | None = None,
-    ) -> tuple[Tensor, LSTMState | None]:
-        """One action per trial: (B,) int64, argmax if ``greedy`` else sampled; and the state."""
-        logits, state = self.policy_step(phi, phi_goal, prev_action, state)
-        if greedy:
-            return logits.argmax(-1), state
-        probs = logits.float().softmax(-1)
-        return torch.multinomial(probs, 1, generator=generator)[:, 0], state

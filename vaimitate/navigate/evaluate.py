@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from vaimitate.config import ConfigError, EvalConfig, to_dict
-from vaimitate.learn.fit import FitError, load_system
+from vaimitate.learn.checkpoint import FitError, load_system
 from vaimitate.learn.system import VARSystem
 from vaimitate.navigate.agents import Agent, LearnedAgent, RandomAgent, Stopper, method_name
 from vaimitate.navigate.diagnosis import diagnose, graph_truths

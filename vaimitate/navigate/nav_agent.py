@@ -19,14 +19,12 @@ Per view:
    time, open loop.
 
 After a blocked move (the bumper, as the explorer had) the plan's first forward edge is marked
-failed (``_fail``: cost ``FAILED`` for this trial, the costs recomputed), and a forward action is
-swapped for the controller's better turn. No pose is ever read; ``trace`` (node indices only,
-in the format diagnosis.py reads) lets the evaluator explain a trial.
+failed (``_fail``, plan_edges.py: cost ``FAILED`` for this trial, the costs recomputed), and a
+forward action is swapped for the controller's better turn. No pose is ever read; ``trace``
+(node indices only, in the format diagnosis.py reads) lets the evaluator explain a trial.
 """
 
 from __future__ import annotations
-
-from collections.abc import Iterator
 
 import numpy as np
 import torch
@@ -39,21 +37,19 @@ from vaimitate.learn.system import VARSystem
 from vaimitate.navigate.agents import _tensor, method_name
 from vaimitate.navigate.goal import attach_goal
 from vaimitate.navigate.map_home import dead_reckon
-from vaimitate.navigate.memory import SAME_PLACE, TopoMemory, top_k
+from vaimitate.navigate.memory import TopoMemory, top_k
+from vaimitate.navigate.plan_edges import FORWARD, PlanEdges
 from vaimitate.navigate.scores import HeadScore
 from vaimitate.navigate.stopping import Stopping
 from vaimitate.sim.camera import to_model_view
 
-FORWARD = 0
 PLAN_HOPS = 300
 """the committed plan's length bound (the longest dev path is under 100 nodes)"""
 LOOP_PENALTY = 5.0
 """added to a node's edges each time the agent replans from it a third time or more"""
-FAILED = 1e6
-"""cost of an edge that was tried and blocked (finite: csgraph keeps it a path, at a price)"""
 
 
-class NavAgent(Stopping):
+class NavAgent(PlanEdges, Stopping):
     """See the module docstring."""
 
     def __init__(
@@ -196,18 +192,6 @@ class NavAgent(Stopping):
             return embed(pixels, view[None])[0]
         return F.normalize(self.phi_view, dim=-1)[0].cpu().numpy()
 
-    def _costs(self) -> None:
-        self.reverse = self.cost.T.tocsr()
-        reverse_memory = TopoMemory(
-            self.u, self.cost, self.memory.label, self.reverse, 0, self.memory.pairs
-        )  # this trial's costs, the graph's edges
-        self.to_goal = reverse_memory.cost_to(np.asarray(self.goal_nodes))
-        k = self.cfg.stop_nodes
-        # the stop's hop test near the best k goal nodes only (nav.stop_nodes; 0: all of them)
-        few = 0 < k < len(self.goal_nodes)
-        self.to_stop = reverse_memory.cost_to(np.asarray(self.goal_nodes[:k])) if few else None
-        self._walker = reverse_memory
-
     def _matches(self, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The view's ``localise`` nearest nodes and the head's P(same place) of each, searched
         once per view (localising, the stop and a bump's edges all ask)."""
@@ -246,10 +230,6 @@ class NavAgent(Stopping):
             self._costs()
         self.plan, self.at = self._walk(self.node, PLAN_HOPS), 0
 
-    def _walk(self, node: int, hops: int) -> list[int]:
-        """The next ``hops`` nodes of a cheapest path from ``node`` (``node`` first)."""
-        return self._walker.walk(node, self.to_goal, hops)[1][: hops + 1]
-
     def _targets(self, u: np.ndarray) -> list[int]:
         """The path's nodes up to the waypoint (the farthest of the next ``waypoint`` nodes
         that the head marks reachable; the next node if none is), nearest first."""
@@ -263,41 +243,6 @@ class NavAgent(Stopping):
 
     def _waypoint(self, u: np.ndarray) -> int:
         return self._targets(u)[-1]
-
-    def _edge(self, a: int, b: int) -> int | None:
-        lo, hi = self.cost.indptr[a], self.cost.indptr[a + 1]
-        hit = np.flatnonzero(self.cost.indices[lo:hi] == b)
-        return int(lo + hit[0]) if len(hit) else None
-
-    def _moves(self, path: list[int]) -> Iterator[tuple[int, int, int]]:
-        """(hop index k, edge index, action) of each recorded action along ``path`` (the hop
-        path[k] -> path[k + 1]); same-place hops are skipped."""
-        for k, (a, b) in enumerate(zip(path[:-1], path[1:], strict=False)):
-            e = self._edge(a, b)
-            if e is not None and self.memory.label[e] != SAME_PLACE:
-                yield k, e, int(self.memory.label[e])
-
-    def _next_move(self, path: list[int]) -> tuple[int, int] | None:
-        """(index in ``path`` of the node the first recorded action leads to, that action),
-        same-place hops before it skipped; None if the path has no action."""
-        for k, _, action in self._moves(path):
-            return k + 1, action
-        return None
-
-    def _recorded(self, path: list[int]) -> list[int]:
-        return [action for _, _, action in self._moves(path)]
-
-    def _fail_first_forward(self, path: list[int]) -> None:
-        for _, e, action in self._moves(path):
-            if action == FORWARD:
-                self._fail([e])
-                return
-
-    def _fail(self, edges: list[int]) -> None:
-        """Tried and blocked: these edges cost FAILED for the rest of this trial."""
-        if edges:
-            self.cost.data[edges] = FAILED
-            self._costs()
 
     def _log(self, plan: list[int], event: str = "") -> None:
         """One trace entry a view; ``event`` (stop, arrive) marks the view the trial ended or

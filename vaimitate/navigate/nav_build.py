@@ -21,7 +21,7 @@ from vaimitate.config import ConfigError, NavConfig
 from vaimitate.data.frames import Catalog, MemoryFrames, load_catalog
 from vaimitate.data.validate import DatasetError
 from vaimitate.learn import odometry
-from vaimitate.learn.fit import FitError
+from vaimitate.learn.checkpoint import FitError
 from vaimitate.learn.odometry import catalog_odometry
 from vaimitate.learn.reach import encode_frames
 from vaimitate.learn.reach_stage import embed, reads_rgb, stage_frames

@@ -1,16 +1,24 @@
-"""The `vaimitate` command line: thin wrappers that parse, load a config and call one function."""
+"""`vaimitate collect|fit|evaluate` (the `data` group: cli/data.py): thin wrappers that parse,
+load a config and call one function."""
 
 from __future__ import annotations
 
 import os
-from collections.abc import Iterator
-from contextlib import contextmanager
 from pathlib import Path
-from typing import Annotated, Any
+from typing import Annotated
 
 import typer
 
 from vaimitate import config as C
+from vaimitate.cli.common import (
+    CONFIGS,
+    Overrides,
+    clean_errors,
+    config_path,
+    progress_bar,
+    split_env,
+)
+from vaimitate.cli.data import data_app
 
 app = typer.Typer(
     help="View-action representation learning for first-person visual navigation.",
@@ -18,96 +26,8 @@ app = typer.Typer(
     add_completion=False,
     pretty_exceptions_enable=False,
 )
-data_app = typer.Typer(
-    help="Inspect, validate and draw an exploration dataset.", no_args_is_help=True
-)
 app.add_typer(data_app, name="data")
-
-CONFIGS = Path(__file__).resolve().parents[1] / "configs"
-Overrides = Annotated[
-    list[str] | None,
-    typer.Option(
-        "--set", help="Override a config key: key=value (collect: env keys as env.KEY); repeatable."
-    ),
-]
-
-
-@contextmanager
-def clean_errors() -> Iterator[None]:
-    """Turn the errors a user can cause into one line on stderr and exit code 2."""
-    from vaimitate.data.collect import CollectError
-    from vaimitate.data.shards import ShardError
-    from vaimitate.data.validate import DatasetError
-    from vaimitate.sim.room import RoomError
-
-    try:
-        yield
-    # FitError and the other domain errors are ValueErrors: caught without importing torch here
-    except (
-        C.ConfigError,
-        CollectError,
-        ShardError,
-        DatasetError,
-        RoomError,
-        FileNotFoundError,
-        ValueError,
-    ) as e:
-        typer.secho(f"error: {e}", err=True, fg="red")
-        raise typer.Exit(2) from None
-    except KeyboardInterrupt:
-        typer.secho(
-            "interrupted: complete shards are kept; rerun the same command to resume",
-            err=True,
-            fg="yellow",
-        )
-        raise typer.Exit(130) from None
-
-
-def _split_env(overrides: list[str]) -> tuple[list[str], list[str]]:
-    env = [o[len("env.") :] for o in overrides if o.startswith("env.")]
-    return env, [o for o in overrides if not o.startswith("env.")]
-
-
-def _config_path(path: Path | None, kind: str) -> Path | None:
-    """A config given by path, or by name under configs/<kind>/."""
-    if path is None or path.exists():
-        return path
-    named = CONFIGS / kind / f"{path}.yaml"
-    if named.exists():
-        return named
-    raise C.ConfigError(f"config '{path}' not found (nor {named})")
-
-
-def _progress(description: str, unit: str = "steps") -> tuple[Any, Any]:
-    from rich.progress import (
-        BarColumn,
-        MofNCompleteColumn,
-        Progress,
-        TextColumn,
-        TimeElapsedColumn,
-        TimeRemainingColumn,
-    )
-
-    bar = Progress(
-        TextColumn(description),
-        BarColumn(),
-        MofNCompleteColumn(),
-        TextColumn("{task.fields[rate]}"),
-        TimeElapsedColumn(),
-        TextColumn("ETA"),
-        TimeRemainingColumn(),
-    )
-    task = bar.add_task(description, total=None, rate="")
-
-    def update(total: int, advance: int) -> None:
-        if total:
-            bar.update(task, total=total)
-        if advance:
-            bar.update(task, advance=advance)
-            speed = bar.tasks[0].speed
-            bar.update(task, rate=f"{speed:,.1f} {unit}/s" if speed else "")
-
-    return bar, update
+__all__ = ["CONFIGS", "app"]
 
 
 @app.command()
@@ -136,9 +56,9 @@ def collect(
 
         from vaimitate.data.collect import prepare, run_job
 
-        env_over, over = _split_env(overrides or [])
-        env = C.load(C.EnvConfig, _config_path(env_config, "env"), env_over)
-        base = C.read_yaml(_config_path(config, "collect")) if config else {}
+        env_over, over = split_env(overrides or [])
+        env = C.load(C.EnvConfig, config_path(env_config, "env"), env_over)
+        base = C.read_yaml(config_path(config, "collect")) if config else {}
         given = {k: v for k, v in {"steps": steps, "seed": seed}.items() if v is not None}
         cfg = C.from_dict(C.CollectConfig, C.merge(C.merge(base, given), C.parse_overrides(over)))
         shard_range = _parse_range(shards) if shards else None
@@ -152,7 +72,7 @@ def collect(
             overwrite,
             warn=lambda m: console.print(f"[yellow]{m}"),
         )
-        bar, update = _progress("collect")
+        bar, update = progress_bar("collect")
         with bar:
             manifest = run_job(job, progress=update)
         missing = manifest["missing_shards"]
@@ -172,61 +92,6 @@ def _parse_range(text: str) -> tuple[int, int]:
     if lo < 0 or hi <= lo:
         raise C.ConfigError(f"--shards {text}: need 0 <= START < END")
     return lo, hi
-
-
-@data_app.command("info")
-def data_info(
-    folder: Annotated[Path, typer.Argument(help="Dataset folder.")] = Path("data/exploration"),
-) -> None:
-    """Summary tables of a dataset; names each missing, unreadable or modified shard, exit 2."""
-    with clean_errors():
-        from vaimitate.data.info import print_info
-
-        problems = print_info(folder)
-        for p in problems:
-            typer.secho(p, err=True, fg="red")
-        if problems:
-            raise typer.Exit(2)
-
-
-@data_app.command("validate")
-def data_validate(
-    folder: Annotated[Path, typer.Argument(help="Dataset folder.")] = Path("data/exploration"),
-) -> None:
-    """Check every shard (completeness, checksum, schema, shapes, values); exit 1 if any fails."""
-    with clean_errors():
-        from vaimitate.data.validate import validate
-
-        problems, n = validate(folder)
-        for p in problems:
-            typer.secho(p, err=True, fg="red")
-        if problems:
-            raise typer.Exit(1)
-        typer.echo(f"{folder}: {n} shards valid")
-
-
-@data_app.command("render")
-def data_render(
-    folder: Annotated[Path, typer.Argument(help="Dataset folder.")] = Path("data/exploration"),
-    out: Annotated[
-        Path | None, typer.Option(help="Output folder (default FOLDER/figures).")
-    ] = None,
-    shard: Annotated[int, typer.Option(help="Shard of the segment to show.")] = 0,
-    segment: Annotated[int, typer.Option(help="Segment to show.")] = 0,
-) -> None:
-    """Draw the top-down map with trajectories, and a segment's contact sheet and video."""
-    with clean_errors():
-        from vaimitate.data import render
-
-        out = out or folder / "figures"
-        frames = render.segment_frames(folder, shard, segment)
-        paths = [
-            render.draw_map(folder, out / "map.png"),
-            render.contact_sheet(frames, out / f"segment-{shard}-{segment}.png"),
-            render.video(frames, out / f"segment-{shard}-{segment}.gif"),
-        ]
-        for p in paths:
-            typer.echo(str(p))
 
 
 @app.command()
@@ -269,7 +134,7 @@ def fit(
     with clean_errors():
         from vaimitate.learn.fit import fit as run_fit
 
-        base = C.read_yaml(_config_path(config, "fit")) if config else {}
+        base = C.read_yaml(config_path(config, "fit")) if config else {}
         given = {
             k: v
             for k, v in {
@@ -285,7 +150,7 @@ def fit(
             C.FitConfig, C.merge(C.merge(base, given), C.parse_overrides(overrides or []))
         )
         if resume is not None and config is None and not given and not overrides:
-            from vaimitate.learn.fit import cfg_from_checkpoint
+            from vaimitate.learn.checkpoint import cfg_from_checkpoint
 
             cfg = cfg_from_checkpoint(resume)  # a bare --resume continues the run as it was
         dev: int | str = int(devices) if devices.isdigit() else devices
@@ -327,7 +192,7 @@ def evaluate(
 
         from vaimitate.navigate import evaluate as G
 
-        base = C.read_yaml(_config_path(config, "evaluate")) if config else {}
+        base = C.read_yaml(config_path(config, "evaluate")) if config else {}
         given = {k: v for k, v in {"trials": trials, "episodes": episodes}.items() if v is not None}
         cfg = C.from_dict(
             C.EvalConfig, C.merge(C.merge(base, given), C.parse_overrides(overrides or []))
@@ -340,7 +205,7 @@ def evaluate(
             ckpts = [G.latest_checkpoint(runs)]
         agents, systems = G.build_agents(names, ckpts, cfg)
         out = out or Path("results") / f"eval-{datetime.now():%Y%m%d-%H%M%S}"
-        bar, update = _progress("trials", "trials")
+        bar, update = progress_bar("trials", "trials")
         with bar:
             summary = G.evaluate(agents, systems, cfg, out, progress=update, videos=videos)
         typer.echo((out / "table.md").read_text())
