@@ -3,6 +3,8 @@
     cd scripts/probes
     python place_probe.py ../../runs/px-ours-s0/checkpoints/last.ckpt \
         --data ../../data/exploration --out ../../results/probes/place-s0.json
+    python place_probe.py ../../runs/nav-zsi-s0/checkpoints/last.ckpt \
+        --data ../../data/exploration --out ../../results/probes/place-zsi-s0.json --arms phi
 
 Issue 8's round-24 probe (policy_graph.py) found that a policy on φ, given labels that point
 the way, gets little more right than one blind to the goal. Two readings fit that: φ does not
@@ -14,7 +16,8 @@ no agent reads a pose):
 1. **Retrieval** (place identity): for every 7th validation-segment frame, the nearest
    training-segment frame by cosine similarity; the share within 0.5 m and 45° of it (the
    evaluation's success region) and the median metres apart.
-2. **Relative place** (how two places lie): an MLP (two ELU layers of 512 on [a, b, b − a])
+2. **Relative place** (how two places lie): an MLP (two ELU layers of 512 on [a, b, b − a];
+   3,000 steps of 256 pairs)
    regresses the goal frame b's position in frame a's body frame (x ahead, y left) from the two
    features, on random pairs of training-segment frames under ``--max-m`` apart; scored on pairs
    of validation-segment frames: the median position error, and the share of pairs more than
@@ -22,10 +25,11 @@ no agent reads a pose):
 
 Arms: ``phi`` (the checkpoint's φ), ``emb`` (the reach stage's pixel embeddings, which the nav
 stack localises by), ``pixels`` (the grey frames as 21×21 means of 2×2, standardised).
-Controls of the relative-place MLP: ``view-only`` (φ of the goal zeroed: what the view alone
-says, e.g. "the room lies ahead"), and ``pose`` (the recorded poses of both frames as x, y,
-cos, sin: the positive control, how much the MLP can learn when both places are known). A
-bearing guessed at random is within 45° a quarter of the time.
+Controls of the relative-place MLP: ``view-only-phi`` and ``view-only-emb`` (the goal's
+features zeroed: what the view alone says, e.g. "the room lies ahead"), and ``pose`` (the
+recorded poses of both frames as x, y, cos, sin: the positive control, how much the MLP can
+learn when both places are known). A bearing guessed at random is within 45° a quarter of
+the time.
 
 Writes OUT (json) and prints a table; deterministic for a seed. The figures and their reading:
 docs/policy-ablation.md, "Place or way?".
@@ -111,6 +115,7 @@ def relative_place(
     steps: int,
     seed: int,
     blind_goal: bool = False,
+    batch: int = 256,
 ) -> dict:
     """Train PairNet on ``train`` pairs of rows of x (B's row zeroed if ``blind_goal``) and score
     it on ``val``: median error (m), and the share of pairs over NEAR_M apart whose predicted
@@ -121,7 +126,7 @@ def relative_place(
     a, b, rel = (torch.from_numpy(v) for v in train)
     gen = torch.Generator().manual_seed(seed)
     for _ in range(steps):
-        i = torch.randint(len(a), (512,), generator=gen)
+        i = torch.randint(len(a), (batch,), generator=gen)
         xb = torch.zeros_like(x[b[i]]) if blind_goal else x[b[i]]
         loss = (net(x[a[i]], xb) - rel[i]).norm(dim=1).mean()  # metres: robust to far pairs
         opt.zero_grad()
@@ -148,13 +153,20 @@ def main() -> None:
     ap.add_argument("--out", type=Path, required=True)
     ap.add_argument("--pairs", type=int, default=200_000, help="training pairs")
     ap.add_argument("--val-pairs", type=int, default=20_000)
-    ap.add_argument("--steps", type=int, default=6000, help="MLP steps of 512 pairs")
+    ap.add_argument("--steps", type=int, default=3000, help="MLP steps of 256 pairs")
     ap.add_argument("--max-m", type=float, default=3.0, help="pairs under this far apart")
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument(
+        "--arms",
+        default="phi,emb,pixels",
+        help="comma-separated; a checkpoint whose reach stage reads φ has no embeddings of its own",
+    )
     args = ap.parse_args()
     rng = np.random.default_rng(args.seed)
     system, dm = load(args)
     cat = dm.cat
+    if system.reach_heads is None:
+        raise SystemExit(f"{args.checkpoint} has no reach stage: run `vaimitate fit --stage reach`")
     folder = data_folder(args.checkpoint, NavConfig())
     phi, emb = node_features(system, args.checkpoint, folder, cat, need_phi=True)
     grey = MemoryFrames(cat, folder / ".cache").array.astype(np.float32)  # (F, 42, 42)
@@ -168,6 +180,7 @@ def main() -> None:
     train_p = pairs(pose, train_f, args.pairs, args.max_m, rng)
     val_p = pairs(pose, val_f, args.val_pairs, args.max_m, rng)
     feats = {"phi": torch.from_numpy(phi), "emb": torch.from_numpy(emb), "pixels": grey}
+    feats = {k: v for k, v in feats.items() if k in args.arms.split(",")}
     out: dict = {
         "checkpoint": str(args.checkpoint),
         "args": {k: str(v) for k, v in vars(args).items()},
@@ -179,16 +192,18 @@ def main() -> None:
         xt = torch.as_tensor(x, dtype=torch.float32)
         xt = (xt - xt.mean(0)) / (xt.std(0) + 1e-6)  # every arm's MLP input standardised
         row["relative"] = relative_place(xt, train_p, val_p, args.steps, args.seed)
-        if name == "phi":
+        if name in ("phi", "emb"):  # each arm's goal-blind control: what its view alone says
             blind = relative_place(xt, train_p, val_p, args.steps, args.seed, blind_goal=True)
-            out["view-only"] = {"relative": blind}
+            out[f"view-only-{name}"] = {"relative": blind}
         row["seconds"] = round(time.time() - t0, 1)
         out[name] = row
         print(name, row, flush=True)
     p = np.concatenate([pose[:, :2], np.cos(pose[:, 2:]), np.sin(pose[:, 2:])], 1)
     xt = torch.from_numpy(p.astype(np.float32))
     out["pose"] = {"relative": relative_place(xt, train_p, val_p, args.steps, args.seed)}
-    print("view-only", out["view-only"], "\npose", out["pose"])
+    for name in ("view-only-phi", "view-only-emb", "pose"):
+        if name in out:
+            print(name, out[name])
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(out, indent=1))
     print(f"{len(query)} retrieval queries, {len(train_f)} training frames; wrote {args.out}")
