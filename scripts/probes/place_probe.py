@@ -51,6 +51,15 @@ from vaimitate.data.frames import MemoryFrames
 from vaimitate.navigate.nav_build import data_folder, node_features
 
 NEAR_M, NEAR_DEG = 0.5, 45.0
+ARMS = ("phi", "emb", "pixels")
+
+
+def pixel_features(frames: np.ndarray) -> np.ndarray:
+    """(F, 42, 42) uint8 -> (F, 441) float32: 2x2 means, standardised per pixel. The full frame
+    made the pixel arm's MLP 16 times dearer."""
+    grey = frames.astype(np.float32).reshape(len(frames), 21, 2, 21, 2).mean((2, 4))
+    grey = grey.reshape(len(frames), -1)
+    return (grey - grey.mean(0)) / (grey.std(0) + 1e-6)
 
 
 def unit(x: np.ndarray) -> torch.Tensor:
@@ -158,7 +167,7 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument(
         "--arms",
-        default="phi,emb,pixels",
+        default=",".join(ARMS),
         help="comma-separated; a checkpoint whose reach stage reads φ has no embeddings of its own",
     )
     args = ap.parse_args()
@@ -169,24 +178,24 @@ def main() -> None:
         raise SystemExit(f"{args.checkpoint} has no reach stage: run `vaimitate fit --stage reach`")
     folder = data_folder(args.checkpoint, NavConfig())
     phi, emb = node_features(system, args.checkpoint, folder, cat, need_phi=True)
-    grey = MemoryFrames(cat, folder / ".cache").array.astype(np.float32)  # (F, 42, 42)
-    # 2x2 means, 21x21: the full frame made the pixel arm's MLP 16 times dearer
-    grey = grey.reshape(len(grey), 21, 2, 21, 2).mean((2, 4)).reshape(len(grey), -1)
-    grey = (grey - grey.mean(0)) / (grey.std(0) + 1e-6)  # standardised pixels
     pose = cat.pose.astype(np.float64)
     train_f = np.flatnonzero(np.isin(cat.segment, dm.train_seg))
     val_f = np.flatnonzero(np.isin(cat.segment, dm.val_seg))
     query = val_f[::7]
     train_p = pairs(pose, train_f, args.pairs, args.max_m, rng)
     val_p = pairs(pose, val_f, args.val_pairs, args.max_m, rng)
-    feats = {"phi": torch.from_numpy(phi), "emb": torch.from_numpy(emb), "pixels": grey}
-    feats = {k: v for k, v in feats.items() if k in args.arms.split(",")}
+    arms = args.arms.split(",")
+    if unknown := set(arms) - set(ARMS):
+        raise SystemExit(f"unknown arms {sorted(unknown)} (valid: {', '.join(ARMS)})")
+    feats = {"phi": lambda: torch.from_numpy(phi), "emb": lambda: torch.from_numpy(emb)}
+    feats["pixels"] = lambda: pixel_features(MemoryFrames(cat, folder / ".cache").array)
     out: dict = {
         "checkpoint": str(args.checkpoint),
         "args": {k: str(v) for k, v in vars(args).items()},
     }
-    for name, x in feats.items():
+    for name in (a for a in ARMS if a in arms):
         t0 = time.time()
+        x = feats[name]()  # the frames only if asked for: 0.5 GB as floats
         u = unit(x)
         row = {"retrieval": retrieval(u, pose, train_f, query)}
         xt = torch.as_tensor(x, dtype=torch.float32)

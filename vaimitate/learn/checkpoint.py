@@ -24,18 +24,25 @@ class FitError(ValueError):
     """A fit that cannot start: the message names the problem."""
 
 
-def read_checkpoint_meta(path: Path) -> dict[str, Any]:
-    """The hyper-parameters stored in a checkpoint, or a FitError saying why it is unusable."""
+def _read(path: Path) -> dict[str, Any]:
+    """The whole checkpoint (with its ``hyper_parameters``), or a FitError saying why it is
+    unusable."""
     path = Path(path)
     if not path.is_file():
         raise FitError(f"checkpoint {path} does not exist")
     try:
         ckpt = torch.load(path, map_location="cpu", weights_only=False)
-        return ckpt["hyper_parameters"]
+        ckpt["hyper_parameters"]
+        return ckpt
     except Exception as e:  # noqa: BLE001 - any unreadable file is the same error to a user
         raise FitError(
             f"checkpoint {path} is not a vaimitate checkpoint ({type(e).__name__})"
         ) from None
+
+
+def read_checkpoint_meta(path: Path) -> dict[str, Any]:
+    """The hyper-parameters stored in a checkpoint, or a FitError saying why it is unusable."""
+    return _read(path)["hyper_parameters"]
 
 
 def check_resume(path: Path, cfg: FitConfig, fingerprint: str) -> None:
@@ -57,10 +64,9 @@ def check_resume(path: Path, cfg: FitConfig, fingerprint: str) -> None:
 
 def load_system(path: Path) -> VARSystem:
     """A trained system from a checkpoint alone (config, env, fingerprint and threshold)."""
-    read_checkpoint_meta(path)
+    ckpt = _read(path)  # read once here: checked, then its reach heads
     system = VARSystem.load_from_checkpoint(path, map_location="cpu")
     system.eval()
-    ckpt = torch.load(path, map_location="cpu", weights_only=False)
     found = load_heads(ckpt, system.cfg.dim)
     # the reach stage's heads (None for a checkpoint without them); not part of the state_dict
     system.__dict__["reach_heads"] = found[0] if found else None
