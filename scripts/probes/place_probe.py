@@ -25,8 +25,9 @@ no agent reads a pose):
 
 Arms: ``phi`` (the checkpoint's φ), ``emb`` (the reach stage's pixel embeddings, which the nav
 stack localises by), ``pixels`` (the grey frames as 21×21 means of 2×2, standardised).
-Controls of the relative-place MLP: ``view-only-phi`` and ``view-only-emb`` (the goal's
-features zeroed: what the view alone says, e.g. "the room lies ahead"), and ``pose`` (the
+Controls of the relative-place MLP: ``view-only-ARM`` for each arm (the goal's features
+zeroed: what the view alone says, e.g. "the room lies ahead"; the pixel arm's since round 26),
+and ``pose`` (the
 recorded poses of both frames as x, y, cos, sin: the positive control, how much the MLP can
 learn when both places are known). A bearing guessed at random is within 45° a quarter of
 the time.
@@ -201,7 +202,7 @@ def main() -> None:
         xt = torch.as_tensor(x, dtype=torch.float32)
         xt = (xt - xt.mean(0)) / (xt.std(0) + 1e-6)  # every arm's MLP input standardised
         row["relative"] = relative_place(xt, train_p, val_p, args.steps, args.seed)
-        if name in ("phi", "emb"):  # each arm's goal-blind control: what its view alone says
+        if name in ARMS:  # each arm's goal-blind control: what its view alone says
             blind = relative_place(xt, train_p, val_p, args.steps, args.seed, blind_goal=True)
             out[f"view-only-{name}"] = {"relative": blind}
         row["seconds"] = round(time.time() - t0, 1)
@@ -210,7 +211,7 @@ def main() -> None:
     p = np.concatenate([pose[:, :2], np.cos(pose[:, 2:]), np.sin(pose[:, 2:])], 1)
     xt = torch.from_numpy(p.astype(np.float32))
     out["pose"] = {"relative": relative_place(xt, train_p, val_p, args.steps, args.seed)}
-    for name in ("view-only-phi", "view-only-emb", "pose"):
+    for name in (*(f"view-only-{a}" for a in ARMS), "pose"):
         if name in out:
             print(name, out[name])
     args.out.parent.mkdir(parents=True, exist_ok=True)
