@@ -2,9 +2,10 @@
 
     .venv/bin/python scripts/nav_table.py results/nav > results/nav/table.md
 
-One row per folder <run>-<episodes>[-<ablation>]: successes with their Wilson 95 % interval,
-SPL, mean steps of the successful trials, the graph's loop-closure precision, the share of
-episodes whose goal was attached to a node inside the success region, and the failure causes.
+One row per folder <run>-<episodes>[-<ablation>], or <tag>-s<seed>-<episodes> (round 26):
+successes with their Wilson 95 % interval, SPL, mean steps of the successful trials, the
+graph's loop-closure precision, the share of episodes whose goal was attached to a node
+inside the success region, and the failure causes.
 Then, per method and episode file, the pooled successes over its seeds.
 """
 
@@ -49,7 +50,8 @@ def main() -> None:
     rows = [
         row(f)
         for f in sorted(root.iterdir())
-        if (f / "trials.json").is_file() and f.name.startswith(("nav-", "px-", "rgb-"))
+        if (f / "trials.json").is_file()
+        and (f.name.startswith(("nav-", "px-", "rgb-")) or re.search(r"-s\d+-", f.name))
     ]
     head = [
         "Run",
