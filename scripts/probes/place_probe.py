@@ -27,10 +27,9 @@ Arms: ``phi`` (the checkpoint's φ), ``emb`` (the reach stage's pixel embeddings
 stack localises by), ``pixels`` (the grey frames as 21×21 means of 2×2, standardised).
 Controls of the relative-place MLP: ``view-only-ARM`` for each arm (the goal's features
 zeroed: what the view alone says, e.g. "the room lies ahead"; the pixel arm's since round 26),
-and ``pose`` (the
-recorded poses of both frames as x, y, cos, sin: the positive control, how much the MLP can
-learn when both places are known). A bearing guessed at random is within 45° a quarter of
-the time.
+and ``pose`` (the recorded poses of both frames as x, y, cos, sin: the positive control, how
+much the MLP can learn when both places are known). A bearing guessed at random is within 45°
+a quarter of the time.
 
 Writes OUT (json) and prints a table; deterministic for a seed. The figures and their reading:
 docs/policy-ablation.md, "Place or way?".
@@ -202,9 +201,9 @@ def main() -> None:
         xt = torch.as_tensor(x, dtype=torch.float32)
         xt = (xt - xt.mean(0)) / (xt.std(0) + 1e-6)  # every arm's MLP input standardised
         row["relative"] = relative_place(xt, train_p, val_p, args.steps, args.seed)
-        if name in ARMS:  # each arm's goal-blind control: what its view alone says
-            blind = relative_place(xt, train_p, val_p, args.steps, args.seed, blind_goal=True)
-            out[f"view-only-{name}"] = {"relative": blind}
+        # the arm's goal-blind control: what its view alone says
+        blind = relative_place(xt, train_p, val_p, args.steps, args.seed, blind_goal=True)
+        out[f"view-only-{name}"] = {"relative": blind}
         row["seconds"] = round(time.time() - t0, 1)
         out[name] = row
         print(name, row, flush=True)

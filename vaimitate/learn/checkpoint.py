@@ -32,7 +32,8 @@ def _read(path: Path) -> dict[str, Any]:
         raise FitError(f"checkpoint {path} does not exist")
     try:
         ckpt = torch.load(path, map_location="cpu", weights_only=False)
-        ckpt["hyper_parameters"]
+        if "hyper_parameters" not in ckpt:  # a torch file, but not one of our checkpoints
+            raise KeyError("hyper_parameters")
         return ckpt
     except Exception as e:  # noqa: BLE001 - any unreadable file is the same error to a user
         raise FitError(
