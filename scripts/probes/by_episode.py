@@ -11,8 +11,8 @@ Positive control: the same table for the runs' trials with the episode labels sh
 each run (``--shuffle``) must spread the failures over the episodes.
 
 It also counts the failures that end in the right place facing the wrong way, and how many
-of those end on a blocked move (round 22: the homing's turn after a blocked step), and the
-failures that end inside the success region without a stop (round 23: the robot turned in
+of those end on a blocked move (the homing's turn after a blocked step), and the
+failures that end inside the success region without a stop (the robot turned in
 place at the goal until the action limit).
 
 ``--offsets EPISODES`` (the runs' episode file) also says where the goal nodes more than 0.4 m
@@ -91,7 +91,7 @@ def main() -> None:
 def turned_away(trials: list[dict]) -> None:
     """Failures that end in the right place facing the wrong way (within ``success_m`` of the
     goal, more than ``success_deg`` off its heading), and how many of them end on a blocked
-    move: the last two poses of the trajectory the same (round 22's homing)."""
+    move: the last two poses of the trajectory the same (the homing's last step)."""
     ecfg = EvalConfig()
     away = [
         t for t in trials

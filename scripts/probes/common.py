@@ -1,20 +1,22 @@
-"""What every probe starts with: a checkpoint, its dataset, and the fit's train/val windows."""
+"""What the probes share: a checkpoint with its dataset and the fit's train/val windows; the nav
+agent a checkpoint builds (its metric map) and random goals in the room; the map's rigid fit into
+the room (for the report only: no agent reads a recorded pose). Not a probe itself.
+
+The nav stack is imported inside the functions that need it, so that a probe that does not use
+it (and the tests of the probes' answer keys) loads without it.
+"""
 
 from __future__ import annotations
 
 import argparse
-import dataclasses
-import json
+import math
 from pathlib import Path
 
 import numpy as np
 
-from vaimitate.config import NavConfig
 from vaimitate.data.datamodule import WindowDataModule
 from vaimitate.learn.checkpoint import load_system
 from vaimitate.learn.system import VARSystem
-from vaimitate.navigate.episodes import Episode, load_episodes
-from vaimitate.navigate.nav_build import make_nav_agent
 
 
 def parser() -> argparse.ArgumentParser:
@@ -33,15 +35,6 @@ def load(args: argparse.Namespace) -> tuple[VARSystem, WindowDataModule]:
     return system, dm
 
 
-def nav_run(run: Path, episodes: str) -> tuple[dict[str, Episode], dict[str, np.ndarray], list]:
-    """An evaluate --out folder of one episode file: the episodes by name, their goal poses
-    (for the report only) and the run's trials."""
-    _, found = load_episodes(episodes)
-    eps = {e.name: e for e in found}
-    goals = {k: np.asarray(e.goal, np.float64) for k, e in eps.items()}
-    return eps, goals, json.loads((Path(run) / "trials.json").read_text())
-
-
 def in_frame(pose: np.ndarray, origin: np.ndarray) -> np.ndarray:
     """(N, 3) [x, y, yaw rad] poses -> (N, 3) the same in the frame of ``origin``, (3,) or one
     per pose (N, 3): x ahead, y left, yaw counter-clockwise (not wrapped)."""
@@ -52,39 +45,103 @@ def in_frame(pose: np.ndarray, origin: np.ndarray) -> np.ndarray:
     )
 
 
-def run_nav_config(run: Path) -> NavConfig:
-    """The nav settings an evaluate --out folder ran with (its summary.json); keys it predates
-    take their defaults, except the per-frame closure limit, off before it existed."""
-    ran = json.loads((Path(run) / "summary.json").read_text())["config"]["nav"]
-    known = {f.name for f in dataclasses.fields(NavConfig)}
-    cfg = NavConfig(**{k: v for k, v in ran.items() if k in known})
-    if "closures_per_frame" not in ran:
-        cfg = dataclasses.replace(cfg, closures_per_frame=0)
-    return cfg
+def probe_agent(checkpoint: Path) -> tuple:
+    """(system, the default nav agent, its dataset's folder, its catalog, (F, 3) float64
+    recorded poses: for diagnosis only)."""
+    from vaimitate.config import NavConfig
+    from vaimitate.data.frames import load_catalog
+    from vaimitate.navigate.nav_build import data_folder, make_nav_agent
+
+    system = load_system(checkpoint)
+    agent = make_nav_agent(system, checkpoint, NavConfig())
+    folder = data_folder(checkpoint, NavConfig())
+    cat = load_catalog(folder)
+    return system, agent, folder, cat, np.asarray(cat.pose, np.float64)
 
 
-def stop_run_parser(doc: str) -> argparse.ArgumentParser:
-    """``CHECKPOINT RUN [--episodes dev]``: a checkpoint and its stop-disabled nav run."""
+def goal_place(pose: np.ndarray, part: np.ndarray, nodes: list[int]) -> np.ndarray:
+    """The agent's rule for the goal's place on the map, (3,): the median position of the goal
+    nodes on the best one's part of the map, and the best one's heading."""
+    nodes_ = np.asarray(nodes)
+    same = nodes_[part[nodes_] == part[nodes_[0]]]
+    return np.r_[np.median(pose[same, :2], axis=0), pose[nodes_[0], 2]]
+
+
+def align(est: np.ndarray, true: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """est, true: (N, 2) -> rotation (2, 2), est's mean, true's mean: true ≈ R (est - me) + mt."""
+    me, mt = est.mean(0), true.mean(0)
+    u, _, vt = np.linalg.svd((est - me).T @ (true - mt))
+    d = np.sign(np.linalg.det(u @ vt))  # a rotation, not a reflection
+    r = (u @ np.diag([1.0, d]) @ vt).T
+    return r, me, mt
+
+
+def map_fits(pose: np.ndarray, part: np.ndarray, truth: np.ndarray, least: int = 100) -> dict:
+    """pose: (F, 3) the map, part: (F,) its parts, truth: (F, 3) recorded poses -> {part: its
+    rigid fit into the room (``align``)}, for the parts of at least ``least`` frames."""
+    out = {}
+    for p in np.unique(part):
+        on = np.flatnonzero(part == p)
+        if len(on) >= least:
+            out[p] = align(pose[on, :2], truth[on, :2])
+    return out
+
+
+def goal_parser(doc: str) -> argparse.ArgumentParser:
+    """``CHECKPOINT --n --seed --avoid --at-frames``: the random-goal probes' options."""
     ap = argparse.ArgumentParser(description=doc.splitlines()[0])
     ap.add_argument("checkpoint", type=Path)
-    ap.add_argument("run", type=Path, help="a nav evaluate --out folder run with nav.stop_p=1.0")
-    ap.add_argument("--episodes", default="dev")
+    ap.add_argument("--n", type=int, default=500)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--avoid", nargs="*", default=["default", "extended"])
+    ap.add_argument("--at-frames", action="store_true", help="positive control")
     return ap
 
 
-def runs_parser() -> argparse.ArgumentParser:
-    """``CHECKPOINT RUN... --episodes FILE...``: nav runs of one checkpoint, a file for each."""
-    ap = parser()
-    ap.add_argument("runs", nargs="+", help="evaluate --out folders of this checkpoint")
-    ap.add_argument("--episodes", nargs="+", required=True, help="each run's episode file")
-    return ap
+def draw_goals(world, args: argparse.Namespace, poses: np.ndarray) -> list[tuple]:
+    """``args.n`` goal poses: random free ones, none within 0.5 m of a start or goal of the
+    ``--avoid`` files, or (``--at-frames``, the positive control) recorded frames' poses."""
+    from vaimitate.navigate.episodes import load_episodes
+
+    rng = np.random.default_rng(args.seed)
+    if args.at_frames:
+        return [tuple(poses[i]) for i in rng.choice(len(poses), args.n, replace=False)]
+    avoid = [p for name in args.avoid for e in load_episodes(name)[1] for p in (e.start, e.goal)]
+    out: list[tuple] = []
+    while len(out) < args.n:
+        p = world.random_free_pose(rng)
+        if all(math.hypot(p[0] - q[0], p[1] - q[1]) >= 0.5 for q in avoid):
+            out.append(p)
+    return out
 
 
-def run_map(ap: argparse.ArgumentParser, args: argparse.Namespace) -> tuple[np.ndarray, np.ndarray]:
-    """The metric map of the agent the first run's settings build: (F, 3) poses and (F,) parts
-    (one ``--episodes`` per run is checked first)."""
-    if len(args.episodes) != len(args.runs):
-        ap.error("give one --episodes name per run")
-    system = load_system(args.checkpoint)
-    agent = make_nav_agent(system, args.checkpoint, run_nav_config(args.runs[0]))
-    return agent.map_pose, agent.map_part
+def goal_kind(args: argparse.Namespace) -> str:
+    """What the goals are, for a probe's first line."""
+    return "exploration frames' poses (positive control)" if args.at_frames else "random poses"
+
+
+def order_counts(order, truth, goal, pose, part, fits, success_m, success_deg) -> np.ndarray:
+    """order: (K,) candidates best first -> (4,) int: its first node in the success region,
+    any of its first 5, all of them, and the goal's place from the first 5 (``goal_place``)
+    more than ``success_m`` from the goal in the room (1 where its part has no fit)."""
+    from vaimitate.navigate.diagnosis import pose_error
+
+    m, deg = pose_error(truth[order[:5]], goal)
+    ok = (m <= success_m) & (deg <= success_deg)
+    far = True
+    if part[order[0]] in fits:
+        r, me, mt = fits[part[order[0]]]
+        xy = r @ (goal_place(pose, part, list(order[:5]))[:2] - me) + mt
+        far = bool(np.hypot(*(xy - goal[:2])) > success_m)
+    return np.array([ok[0], ok.any(), ok.all(), far], int)
+
+
+def print_counts(label: str, width: int, counts: dict[str, np.ndarray], n: int) -> None:
+    """The table of ``order_counts`` summed over n goals, with Wilson intervals."""
+    from vaimitate.navigate.trials import wilson
+
+    head = ("first in", "any of 5 in", "all 5 in", "place > 0.5 m")
+    print(f"{label:<{width}}" + "".join(f"{h:>22}" for h in head))
+    for name, row in counts.items():
+        cells = [f"{c:4d}/{n} [{wilson(c, n)[0]:.2f}, {wilson(c, n)[1]:.2f}]" for c in row]
+        print(f"{name:<{width}}" + "".join(f"{c:>22}" for c in cells))

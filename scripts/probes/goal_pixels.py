@@ -1,53 +1,52 @@
-"""Goal re-ranking probe: does a direct comparison of the pixels pick the goal's node better
-than the reach head's score?
+"""Look-alike goals: where does the stack put a goal whose view the room repeats, and does a
+direct comparison of the pixels pick the goal's frame better than the reach head's score?
 
     .venv/bin/python scripts/probes/goal_pixels.py runs/px-ours-s0/checkpoints/last.ckpt \
-        --n 300 --seed 0 > results/probes/goal-pixels-s0.txt
+        --n 500 --seed 0 --montage docs/img/goal-look-alikes.png
     .venv/bin/python scripts/probes/goal_pixels.py runs/px-ours-s0/checkpoints/last.ckpt \
         --n 200 --seed 1 --at-frames      # the positive control
 
-Round 20 found the stack's failures on a few goals whose goal nodes lie 0.4-0.8 m *beside*
-the goal: views whose embeddings the head cannot tell from the goal's. A view a few
-centimetres from the goal pose is nearly the goal image itself, pixel for pixel, while one
-0.6 m to the side shows the near furniture shifted. So this probe re-ranks the agent's
-``goal_candidates`` (navigate/goal.py, the head's 64 nearest frames) by a pixel distance in
-the manner of SeqSLAM (Milford & Wyeth 2012): both 42×42 grey views patch-normalised
-(each 6×6 patch to zero mean and unit spread), then the mean absolute difference, the least
-over horizontal shifts of up to ``--shift`` pixels (a view's heading differs from the goal's by
-up to half a turn, 7.5°, about 4 pixels at the camera's field of view).
+Goals are random free poses in the room, none within 0.5 m of a start or goal of the reported
+episode files (``--avoid``). Each goal view is rendered and matched as the nav agent matches it:
+the head ranks the frames nearest it in feature space (navigate's goal nodes). The probe then
+re-ranks them by a pixel distance in the manner of SeqSLAM (Milford & Wyeth 2012): both 42×42
+grey views patch-normalised (each 6×6 patch to zero mean and unit spread), then the mean absolute
+difference, the least over horizontal shifts of up to ``--shift`` pixels.
 
-Rules, each giving an order of the candidates:
-- ``default``: the agent's (the head's score, best first);
-- ``pixels``: the pixel distance alone, over all candidates;
-- ``pixels in best k``: the head's best k, re-ordered by pixels;
-- ``rank sum``: the sum of the two ranks.
-Per rule: "first in" (the first node in the success region), "any of 5 in", "all 5 in", and
-"place > 0.5 m": the median of the first five on the metric map, mapped into the room by a
-rigid fit of the map part to its frames' recorded poses (as scripts/probes/goal_place.py),
-more than 0.5 m from the goal: the place homing drives to. Poses are read for the report only;
-no agent reads one. Goals are random free poses, none within 0.5 m of a start or goal of the
-reported files (``--avoid``). Positive control (``--at-frames``): a goal at a recorded frame's
-pose re-renders that frame, so ``pixels`` must put a node in the region first nearly always.
+Rules, each an order of the candidates: ``default`` (the agent's: the head's score, best first),
+``pixels`` (the pixel distance alone), ``pixels in best k`` (the head's best k re-ordered by
+pixels), ``rank sum`` (the sum of the two ranks). Per rule: "first in" (the first node in the
+success region, 0.5 m and 45°), "any of 5 in", "all 5 in", and "place > 0.5 m": the goal's place
+on the metric map (the median of the first five, as the agent computes it), taken into the room
+by a rigid fit of the map to its frames' recorded poses, more than 0.5 m from the goal. It also
+prints how many of the goals whose place is off lie within 0.5 m of a wall, and ``--montage``
+draws, per row, a goal view, its first three goal nodes and the recorded frame nearest the goal
+pose. Poses are read for the report only; no agent reads one.
+
+Positive control (``--at-frames``): a goal at a recorded frame's pose re-renders that frame, so
+``pixels`` must put a node in the region first nearly always.
 """
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 
 import cv2
 import numpy as np
+from common import (  # scripts/probes/common.py
+    draw_goals,
+    goal_kind,
+    goal_parser,
+    map_fits,
+    order_counts,
+    print_counts,
+    probe_agent,
+)
 
 from vaimitate.config import EvalConfig, NavConfig
 from vaimitate.data.frames import MemoryFrames
-from vaimitate.navigate.diagnosis import pose_error
-from vaimitate.navigate.goal import goal_scores
 from vaimitate.sim.camera import to_model_view
 from vaimitate.sim.world import world_from_description
-
-sys.path.insert(0, str(Path(__file__).parent))
-from goal_nodes import draw_goals, goal_kind, goal_parser, probe_agent  # noqa: E402
-from goal_place import map_fits, order_counts, print_counts  # noqa: E402
 
 PATCH = 6
 """side of the patches each view is normalised in (42 = 7 patches)"""
@@ -98,7 +97,10 @@ def main() -> None:
     ap.add_argument("--montage", type=Path, default=None)
     args = ap.parse_args()
     cfg, ecfg = NavConfig(), EvalConfig()
-    system, agent, folder, cat, truth = probe_agent(args.checkpoint, cfg)
+    from vaimitate.navigate.diagnosis import pose_error
+    from vaimitate.navigate.goal import goal_scores
+
+    system, agent, folder, cat, truth = probe_agent(args.checkpoint)
     frames = MemoryFrames(cat, folder / ".cache").array
     pose, part = agent.map_pose, agent.map_part
     fits = map_fits(pose, part, truth)
@@ -115,7 +117,8 @@ def main() -> None:
             d = pixel_distance(patch_normalise(grey), patch_normalise(frames[found]), args.shift)
             g = np.asarray(goal, np.float64)
             for name, order in orders(found, d).items():
-                row = order_counts(order, truth, g, pose, part, fits, ecfg)
+                ok_m, ok_deg = ecfg.success_m, ecfg.success_deg
+                row = order_counts(order, truth, g, pose, part, fits, ok_m, ok_deg)
                 counts[name] = counts.get(name, 0) + row
                 first_in, far = bool(row[0]), bool(row[3])
                 if name == "default":

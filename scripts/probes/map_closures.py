@@ -1,17 +1,18 @@
-"""Probe: can the metric map tell the graph's wrong loop closures from the right ones?
+"""Can the metric map tell the graph's wrong loop closures from the right ones? (what
+``nav.graph.map_check`` rests on)
 
     .venv/bin/python scripts/probes/map_closures.py runs/px-ours-s0/checkpoints/last.ckpt \
-        --data data/exploration [--max-closures 75000]
+        --data data/exploration
 
-The nav agent's metric map (navigate/posegraph.py) places every segment by the graph's loop
-closures, reweights them robustly and, at the end, marks as dropped every closure its solution
-leaves more than ``cut_m`` or ``cut_deg`` apart. The planner's graph keeps them all. This probe
-splits the graph's closures three ways: across segments and kept by the map, across segments
-and dropped by it, and within one segment (the map cannot test those: a segment is rigid), and
-prints each part's size and precision against the recorded poses (0.5 m, 45°, as evaluate's
-``closure_precision``; the recorded poses are for this report only, the map reads none). It
-then prints the precision and the map's connectivity of the graph without the dropped ones,
-for several cuts.
+The nav agent's metric map (a pose graph, navigate's posegraph.py) places every segment by the
+graph's loop closures, reweights them robustly and, at the end, marks as dropped every closure its
+solution leaves more than ``cut_m`` or ``cut_deg`` apart. ``map_check`` plans without those.
+This probe splits the graph's closures three ways: across segments and kept by the map, across
+segments and dropped by it, and within one segment (the map cannot test those: a segment is rigid),
+and prints each part's size and precision against the recorded poses (0.5 m, 45°, as evaluate's
+``closure_precision``; the recorded poses are for this report only, the map reads none). It then
+prints the precision and the map's connectivity of the graph without the dropped ones, for several
+cuts.
 
 Positive control: the same split with a known share of wrong closures injected (random pairs
 of far-apart frames from different segments); the map should drop nearly all of them. Negative
@@ -31,11 +32,8 @@ from vaimitate.config import NavConfig
 from vaimitate.data.frames import load_catalog
 from vaimitate.learn.checkpoint import load_system
 from vaimitate.learn.odometry import catalog_odometry
-from vaimitate.navigate import posegraph
 from vaimitate.navigate.diagnosis import CLOSURE_DEG, CLOSURE_M, pose_error
-from vaimitate.navigate.graph import graph_closures
-from vaimitate.navigate.nav_build import node_features
-from vaimitate.navigate.scores import SCORES
+from vaimitate.navigate.nav import posegraph
 
 
 def wrong(poses: np.ndarray, pairs: np.ndarray) -> np.ndarray:
@@ -73,9 +71,14 @@ def main() -> None:
     ap.add_argument("--data", type=Path, default=Path("data/exploration"))
     ap.add_argument("--inject", type=int, default=2000, help="wrong closures, positive control")
     ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--max-closures", type=int, default=NavConfig.max_closures)
     args = ap.parse_args()
-    cfg = NavConfig(max_closures=args.max_closures)
+    # the nav stack's build, imported where it is used
+    from vaimitate.navigate.graph import graph_closures
+    from vaimitate.navigate.nav_build import node_features
+
+    from vaimitate.navigate.nav.scores import SCORES
+
+    cfg = NavConfig()
     system = load_system(args.checkpoint)
     cat = load_catalog(args.data)
     _, u = node_features(system, args.checkpoint, args.data, cat)

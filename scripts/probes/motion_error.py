@@ -1,5 +1,5 @@
 """How far the wheeled body's moves are from the nominal ones, and whether it hits what the
-kinematic body hits (``evaluate --set motion=dynamic``; round 20).
+kinematic body hits (``evaluate --set motion=dynamic``).
 
     .venv/bin/python scripts/probes/motion_error.py --moves 600 --poses 400 \
         > results/probes/motion_error.txt

@@ -1,15 +1,14 @@
 """Does a representation say *where* a view is, and where the goal lies from here?
 
-    cd scripts/probes
-    python place_probe.py ../../runs/px-ours-s0/checkpoints/last.ckpt \
-        --data ../../data/exploration --out ../../results/probes/place-s0.json
-    python place_probe.py ../../runs/nav-zsi-s0/checkpoints/last.ckpt \
-        --data ../../data/exploration --out ../../results/probes/place-zsi-s0.json --arms phi
+    .venv/bin/python scripts/probes/place_probe.py runs/px-ours-s0/checkpoints/last.ckpt \
+        --data data/exploration --out results/probes/place-s0.json
+    .venv/bin/python scripts/probes/place_probe.py runs/nav-zsi-s0/checkpoints/last.ckpt \
+        --data data/exploration --out results/probes/place-zsi-s0.json --arms phi
 
-Issue 8's round-24 probe (policy_graph.py) found that a policy on φ, given labels that point
-the way, gets little more right than one blind to the goal. Two readings fit that: φ does not
-tell places apart, or it tells them apart but does not say how two places lie to each other,
-which is what a memoryless policy needs to pick a turn. This probe measures both on frozen
+A policy on φ, even one given labels that point the way, gets little more right than one blind
+to the goal (docs/policy-ablation.md). Two readings fit that: φ does not tell places apart, or
+it tells them apart but does not say how two places lie to each other, which is what a
+memoryless policy needs to pick a turn. This probe measures both on frozen
 features of the checkpoint, with the recorded poses as the answer key (a probe's diagnosis:
 no agent reads a pose):
 
@@ -26,7 +25,7 @@ no agent reads a pose):
 Arms: ``phi`` (the checkpoint's φ), ``emb`` (the reach stage's pixel embeddings, which the nav
 stack localises by), ``pixels`` (the grey frames as 21×21 means of 2×2, standardised).
 Controls of the relative-place MLP: ``view-only-ARM`` for each arm (the goal's features
-zeroed: what the view alone says, e.g. "the room lies ahead"; the pixel arm's since round 26),
+zeroed: what the view alone says, e.g. "the room lies ahead"),
 and ``pose`` (the recorded poses of both frames as x, y, cos, sin: the positive control, how
 much the MLP can learn when both places are known). A bearing guessed at random is within 45°
 a quarter of the time.
@@ -46,9 +45,7 @@ import torch
 from common import load, parser  # scripts/probes/common.py
 from torch import nn
 
-from vaimitate.config import NavConfig
 from vaimitate.data.frames import MemoryFrames
-from vaimitate.navigate.nav_build import data_folder, node_features
 
 NEAR_M, NEAR_DEG = 0.5, 45.0
 ARMS = ("phi", "emb", "pixels")
@@ -176,8 +173,19 @@ def main() -> None:
     cat = dm.cat
     if system.reach_heads is None:
         raise SystemExit(f"{args.checkpoint} has no reach stage: run `vaimitate fit --stage reach`")
-    folder = data_folder(args.checkpoint, NavConfig())
-    phi, emb = node_features(system, args.checkpoint, folder, cat, need_phi=True)
+    from vaimitate.learn.reach import encode_frames
+    from vaimitate.learn.reach_stage import embed, reads_rgb, stage_frames
+
+    cache = args.data / ".cache"
+    frames = MemoryFrames(cat, cache).array
+    phi = encode_frames(system, frames)  # (F, D) φ of every frame
+    encoder = system.reach_heads.encoder
+    if encoder is None:  # heads on φ: their features are φ/‖φ‖
+        emb = phi / np.maximum(np.linalg.norm(phi, axis=1, keepdims=True), 1e-12)
+    else:  # the reach stage's pixel embeddings, as the nav stack reads them
+        emb = embed(
+            encoder, stage_frames(cat, cache, "rgb") if reads_rgb(system.reach_heads) else frames
+        )
     pose = cat.pose.astype(np.float64)
     train_f = np.flatnonzero(np.isin(cat.segment, dm.train_seg))
     val_f = np.flatnonzero(np.isin(cat.segment, dm.val_seg))
@@ -188,7 +196,7 @@ def main() -> None:
     if unknown := set(arms) - set(ARMS):
         raise SystemExit(f"unknown arms {sorted(unknown)} (valid: {', '.join(ARMS)})")
     feats = {"phi": lambda: torch.from_numpy(phi), "emb": lambda: torch.from_numpy(emb)}
-    feats["pixels"] = lambda: pixel_features(MemoryFrames(cat, folder / ".cache").array)
+    feats["pixels"] = lambda: pixel_features(frames)
     out: dict = {
         "checkpoint": str(args.checkpoint),
         "args": {k: str(v) for k, v in vars(args).items()},
