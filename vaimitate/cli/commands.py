@@ -4,6 +4,7 @@ load a config and call one function."""
 from __future__ import annotations
 
 import os
+from contextlib import nullcontext
 from pathlib import Path
 from typing import Annotated
 
@@ -19,6 +20,7 @@ from vaimitate.cli.common import (
     split_env,
 )
 from vaimitate.cli.data import data_app
+from vaimitate.cli.progress import CollectLines, TrialBar, TrialLines, on_terminal
 
 app = typer.Typer(
     help="View-action representation learning for first-person visual navigation.",
@@ -72,9 +74,12 @@ def collect(
             overwrite,
             warn=lambda m: console.print(f"[yellow]{m}"),
         )
-        bar, update = progress_bar("collect")
-        with bar:
-            manifest = run_job(job, progress=update)
+        if on_terminal():
+            bar, update = progress_bar("collect")
+            with bar:
+                manifest = run_job(job, progress=update)
+        else:  # a log: a few complete lines
+            manifest = run_job(job, on_shard=CollectLines(job.todo))
         missing = manifest["missing_shards"]
         typer.echo(
             f"{out}: {manifest['transitions']} transitions in {len(manifest['shards'])} "
@@ -205,9 +210,9 @@ def evaluate(
             ckpts = [G.latest_checkpoint(runs)]
         agents, systems = G.build_agents(names, ckpts, cfg)
         out = out or Path("results") / f"eval-{datetime.now():%Y%m%d-%H%M%S}"
-        bar, update = progress_bar("trials", "trials")
-        with bar:
-            summary = G.evaluate(agents, systems, cfg, out, progress=update, videos=videos)
+        progress = TrialBar() if on_terminal() else TrialLines()
+        with progress.bar if isinstance(progress, TrialBar) else nullcontext():
+            summary = G.evaluate(agents, systems, cfg, out, progress=progress, videos=videos)
         typer.echo((out / "table.md").read_text())
         typer.echo(
             f"written to {out}/ (table.md, trials.json, summary.json, "

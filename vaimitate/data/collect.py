@@ -175,10 +175,15 @@ def prepare(
     return Job(out, env, cfg, workers, todo, attrs)
 
 
-def run_job(job: Job, progress: Callable[[int, int], Any] | None = None) -> dict[str, Any]:
+def run_job(
+    job: Job,
+    progress: Callable[[int, int], Any] | None = None,
+    on_shard: Callable[[Task], Any] | None = None,
+) -> dict[str, Any]:
     """Collect the job's shards and rebuild the manifest; returns the manifest.
 
-    ``progress(total, advance)`` is called with the total first (advance 0), then with steps done.
+    ``progress(total, advance)`` is called with the total first (advance 0), then with steps
+    done; ``on_shard(task)`` once each shard is written (in the order they finish).
     """
     for t in job.todo:  # temporary files of shards we are about to write are ours to discard
         for tmp in job.out.glob(schema.shard_name(t.index) + ".tmp-*"):
@@ -188,7 +193,7 @@ def run_job(job: Job, progress: Callable[[int, int], Any] | None = None) -> dict
     checksums: dict[int, str] = {}
     start = time.perf_counter()
     if job.todo:
-        checksums = _run(job.todo, job.out, job.env, job.cfg, job.attrs, job.workers, progress)
+        checksums = _run(job, progress, on_shard)
     manifest = write_manifest(job.out, job.cfg.steps, job.cfg.shard_size, known=checksums)
     manifest["collect_seconds"] = round(time.perf_counter() - start, 2)
     return manifest
@@ -204,32 +209,44 @@ def collect(
     progress: Callable[[int, int], Any] | None = None,
     warn: Callable[[str], None] = print,
 ) -> dict[str, Any]:
-    """Collect what is missing of the dataset in ``out`` and rebuild its manifest."""
+    """Collect what is missing of the dataset in ``out`` and rebuild its manifest (``progress``:
+    see ``run_job``)."""
     return run_job(prepare(out, env, cfg, workers, shard_range, overwrite, warn), progress)
 
 
 def _run(
-    todo: list[Task],
-    out: Path,
-    env: EnvConfig,
-    cfg: CollectConfig,
-    attrs: dict[str, Any],
-    workers: int,
+    job: Job,
     progress: Callable[[int, int], Any] | None,
+    on_shard: Callable[[Task], Any] | None,
 ) -> dict[int, str]:
     old_term = signal.signal(signal.SIGTERM, _raise_interrupt)
     ctx = mp.get_context("spawn")  # pybullet clients must not be forked from a live parent
     queue = ctx.Queue()
-    pool = ctx.Pool(
-        min(workers, len(todo)), initializer=_init_worker, initargs=(env, queue, os.getpid())
-    )
+    # the workers start with Ctrl-C ignored (inherited): one pressed while they import would
+    # otherwise print a traceback from each of them; the parent alone handles it
+    old_int = signal.signal(signal.SIGINT, signal.SIG_IGN)
     try:
-        results = [pool.apply_async(_run_task, (t, str(out), cfg, attrs)) for t in todo]
+        pool = ctx.Pool(
+            min(job.workers, len(job.todo)),
+            initializer=_init_worker,
+            initargs=(job.env, queue, os.getpid()),
+        )
+    finally:
+        signal.signal(signal.SIGINT, old_int)
+    checksums: dict[int, str] = {}
+    try:
+        args = (str(job.out), job.cfg, job.attrs)
+        waiting = {t: pool.apply_async(_run_task, (t, *args)) for t in job.todo}
         pool.close()
-        while not all(r.ready() for r in results):
+        while waiting:
             _drain(queue, progress, timeout=0.2)
+            for task in [t for t, r in waiting.items() if r.ready()]:
+                index, digest = waiting.pop(task).get()  # a worker's error is raised here
+                checksums[index] = digest
+                if on_shard:
+                    on_shard(task)
         _drain(queue, progress, timeout=0.0)
-        return dict(r.get() for r in results)
+        return dict(sorted(checksums.items()))
     except BaseException:
         pool.terminate()  # workers die mid-shard: only their .tmp files are left
         raise

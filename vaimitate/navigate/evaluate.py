@@ -10,9 +10,8 @@ from __future__ import annotations
 import json
 import math
 import time
-from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -28,7 +27,6 @@ from vaimitate.navigate.episodes import (
     file_checks,
     load_episodes,
 )
-from vaimitate.navigate.nav_build import check_nav_config, make_nav_agent
 from vaimitate.navigate.plots import (
     action_similarity,
     similarity_figure,
@@ -49,6 +47,16 @@ from vaimitate.sim.robot import MOTIONS
 from vaimitate.sim.world import World, describe_env, world_from_description
 
 AGENT_NAMES = ("random", "inverse", "zsi", "ours", "nav")
+
+
+class TrialProgress(Protocol):
+    """What ``evaluate`` reports as it goes (the CLI's bar, or its lines in a log)."""
+
+    def begin(self, trials: list[tuple[str, str]]) -> None:
+        """(method, episode) of every trial the run will play, before the first."""
+
+    def done(self, trial: dict) -> None:
+        """A trial has finished: its trials.json record."""
 
 
 def latest_checkpoint(runs: Path = Path("runs")) -> Path:
@@ -102,6 +110,8 @@ def build_agents(
         greedy = cfg.policy == "greedy"
         out.append(LearnedAgent(s, method_name(s), greedy, cfg.lstm_reset, cfg.after_bump))
     if "nav" in agents:
+        from vaimitate.navigate.nav.build import check_nav_config, make_nav_agent
+
         check_nav_config(cfg.nav)
         for s, path in zip(systems, checkpoints, strict=True):
             out.append(make_nav_agent(s, path, cfg.nav))
@@ -150,7 +160,7 @@ def evaluate(
     systems: list[VARSystem],
     cfg: EvalConfig,
     out: Path,
-    progress: Callable[[int, int], Any] | None = None,
+    progress: TrialProgress | None = None,
     videos: int = 1,
 ) -> dict[str, Any]:
     """Run every agent on every trial; write table.md (Table IV and the failure breakdown),
@@ -165,7 +175,9 @@ def evaluate(
         episodes = [check_episode(world, ep, cfg) for ep in raw]
         shortest = _shortest_paths(world, episodes, cfg)
         if progress:
-            progress(len(agents) * len(episodes) * cfg.trials, 0)
+            progress.begin(
+                [(a.name, ep.name) for a in agents for ep in episodes for _ in range(cfg.trials)]
+            )
         trials: list[Trial] = []
         views: list[np.ndarray] = []
         for agent, truth in zip(agents, truths, strict=True):
@@ -189,7 +201,7 @@ def evaluate(
                         goal = world.camera.render(*ep.goal)
                         trial_video(frames, goal, out / f"video-{agent.name}-{ep.name}-{k}.gif")
                     if progress:
-                        progress(0, 1)
+                        progress.done(trial_dict(t))
         names = [ep.name for ep in episodes]
         md, rows = table(trials, names)
         fail_md, fail_rows = failures(trials)
