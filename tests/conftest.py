@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from vaimitate.config import CollectConfig, EnvConfig
+from vaimitate.config import CollectConfig, EnvConfig, NavConfig, from_dict, parse_overrides
 from vaimitate.data.collect import collect
 from vaimitate.learn.odometry import FORWARD
 from vaimitate.sim.world import World
@@ -77,3 +77,9 @@ def tiny_checkpoints(
         run = fit(tiny_dataset, cfg, runs, name=model, progress=False)
         out[model] = run / "checkpoints" / "last.ckpt"
     return out
+
+
+def nav_config(*sets: str) -> NavConfig:
+    """A NavConfig from ``key=value`` settings, as ``--set nav.KEY=V`` gives them (the real
+    loader: its groups, types and unknown-key errors)."""
+    return from_dict(NavConfig, parse_overrides(list(sets)))

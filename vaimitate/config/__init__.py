@@ -16,12 +16,14 @@ from typing import Any, TypeVar
 
 import yaml
 
-from vaimitate.config.evaluation import EvalConfig, NavConfig
+from vaimitate.config.evaluation import EvalConfig
+from vaimitate.config.nav import NavConfig
 from vaimitate.config.training import FitConfig, ReachConfig
 
 ACTION_NAMES: tuple[str, ...] = ("forward", "turn_right", "turn_left", "noop")
 """The paper's action order and one-hot codes: index i is the one-hot e_i."""
-NOOP = 3
+FORWARD, RIGHT, LEFT, NOOP = 0, 1, 2, 3
+"""the action ids, in ``ACTION_NAMES``' order (turn_right is clockwise)"""
 
 
 class ConfigError(ValueError):
@@ -92,6 +94,9 @@ class CollectConfig:
 
 __all__ = [
     "ACTION_NAMES",
+    "FORWARD",
+    "LEFT",
+    "RIGHT",
     "NOOP",
     "CameraConfig",
     "CollectConfig",

@@ -22,10 +22,8 @@ import numpy as np
 import torch
 from torch import Tensor
 
+from vaimitate.config import FORWARD, LEFT, RIGHT
 from vaimitate.data.frames import Catalog
-
-FORWARD, RIGHT, LEFT = 0, 1, 2
-"""action ids (config.ACTION_NAMES): forward, turn_right (clockwise), turn_left"""
 
 
 def segment_odometry(action: np.ndarray, segment: np.ndarray, step_m: float, turn_deg: float):

@@ -1,20 +1,13 @@
-"""Driving on the exploration's metric map (``execute=map``; round 18).
+"""The lattice drive on the exploration's metric map (``execute=map``).
 
-The graph's plan follows the exploration's segments, a random walk: on the tuning files the
-successful trials took 2.1x the shortest path's actions (median 58 against 27; 36 of them
-turns), and the extended file's mean steps stayed over the issue's 60. The metric map
-(posegraph.py: the recorded actions placed by the loop closures; no pose read) already says
-where every frame was. So the frames' map positions give the free space the robot has been in
-(``FreeSpace``: grid cells within ``drive_free_m`` of a frame), the robot's own moves on it give
-a lattice of (cell, heading) states (``Lattice``), and Dijkstra on it gives every state's fewest
-actions to the goal's place: the drive takes the move that lowers them most.
-
-Where the robot is on the map comes from its own moves and its views (``MapFixes``): every
-view whose best node is sure enough is a fix, and the fixes of the last ``drive_window`` views,
-carried forward by dead reckoning (map_home.py ``carry``), vote (their median, then the mean
-of those near it). A look-alike is one outlier among them. The agent's stop, arrival and
-homing are as before; where there is no fix yet, or the lattice has no way on, the agent runs
-the graph's plan (macro_agent.py).
+The graph's plan follows the exploration's segments, a random walk: on the tuning files its
+successful trials took 2.1x the shortest path's actions. The metric map (posegraph.py: the
+recorded actions placed by the loop closures; no pose read) says where every frame was, so the
+frames' map positions give the free space the robot has been in (``FreeSpace``: grid cells
+within ``FREE_M`` of a frame), the robot's own moves on it give a lattice of (cell, heading)
+states (``Lattice``), and Dijkstra on it gives every state's fewest actions to the goal's
+place: the drive takes the move that lowers them most. Where the robot is on the map comes
+from localise.py's ``MapFixes``.
 """
 
 from __future__ import annotations
@@ -26,14 +19,17 @@ from scipy import ndimage
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
-from vaimitate.navigate.macros import FORWARD, LEFT, RIGHT
-from vaimitate.navigate.map_home import carry
-from vaimitate.sim.robot import wrap
+from vaimitate.config import FORWARD, LEFT, RIGHT, NavConfig
+from vaimitate.navigate.nav.goal import goal_place
+from vaimitate.navigate.nav.localise import MapFixes
+from vaimitate.navigate.nav.pose import wrap
 
 CELL_M = 0.05
 """the free-space grid's cell (half a forward step)"""
-INLIER_M = 0.3
-"""fixes farther than this from their median are outliers (look-alikes)"""
+FREE_M = 0.1
+"""the free space is the cells within this of a frame's map position"""
+CLEAR_M = 0.15
+"""a step nearer than this to the free space's edge costs up to one action more"""
 
 
 def unit(yaw: float) -> np.ndarray:
@@ -180,26 +176,63 @@ class Lattice:
         return min(moves, key=lambda m: m[0])[1]
 
 
-class MapFixes:
-    """The map pose from the views' fixes carried forward by dead reckoning (module
-    docstring)."""
+class MapDrive:
+    """One trial's drive: the lattice on the goal's part of the map, the map pose, and when
+    the drive yields to the graph's plan. A bump while driving marks the cell ahead as not
+    free, and the graph's plan acts for the next ``drive.yield_views`` views: a map pose that
+    led into furniture is off, and the plan is relative to the views (dev: the estimate
+    0.3-0.4 m off in a corner, 50 bumps a trial)."""
 
-    def __init__(self, window: int):
-        self.window = window
-        self.fixes: list[tuple[int, np.ndarray, np.ndarray]] = []  # (view, odo then, map pose)
+    def __init__(
+        self,
+        pose: np.ndarray,
+        part: np.ndarray,
+        goal_nodes: list[int],
+        cfg: NavConfig,
+        step_m: float,
+        turn_deg: float,
+    ):
+        """pose: (F, 3) the metric map, part: (F,) its connected sets."""
+        self.cfg, self.pose, self.map_part = cfg, pose, part
+        self.fixes = MapFixes(cfg.drive.window)
+        self.est: np.ndarray | None = None  # the map pose at the last view
+        self.driving = False  # the drive chose the last action
+        self.until = 0  # the graph's plan acts until this view (after a bump)
+        self.drove = 0  # views the drive acted at (bench/bench_drive.py reads it)
+        self.part = int(part[goal_nodes[0]])
+        space = FreeSpace(pose[part == self.part, :2], FREE_M)
+        self.lattice = Lattice(space, step_m, turn_deg, CLEAR_M)
+        self.goal = goal_place(pose, part, goal_nodes)
+        self.values = self._values()
 
-    def add(self, view: int, odo: np.ndarray, pose: np.ndarray) -> None:
-        self.fixes.append((view, odo.copy(), np.asarray(pose, np.float64)))
+    def _values(self) -> np.ndarray:
+        d = self.cfg.drive
+        return self.lattice.values(self.goal, d.goal_m, d.goal_deg)
 
-    def estimate(self, view: int, odo: np.ndarray) -> np.ndarray | None:
-        """(3,) the map pose now, None without a fix in the last ``window`` views."""
-        # views only move on: a fix out of the window now is out of it for good
-        self.fixes = [f for f in self.fixes if f[0] > view - self.window]
-        if not self.fixes:
-            return None
-        at = np.array([carry(pose, then, odo) for _, then, pose in self.fixes])
-        mid = np.median(at[:, :2], axis=0)
-        keep = np.hypot(*(at[:, :2] - mid).T) <= INLIER_M
-        at = at[keep] if keep.any() else at
-        yaw = math.atan2(np.sin(at[:, 2]).mean(), np.cos(at[:, 2]).mean())
-        return np.r_[at[:, :2].mean(0), yaw]
+    def action(
+        self, view: int, odo: np.ndarray, node: int, p: float, bumped: bool, last: int
+    ) -> int | None:
+        """The drive's move at view number ``view`` (its best frame ``node`` at P(same place)
+        ``p``; ``last``: the action before it, ``bumped``: it was blocked), None: the graph's
+        plan acts."""
+        if p >= self.cfg.same_p and self.map_part[node] == self.part:
+            self.fixes.add(view, odo, self.pose[node])
+        if bumped and self.driving and last == FORWARD and self.est is not None:
+            self.lattice.block(self.est)  # the cell ahead of where the robot was
+            self.values = self._values()
+        if bumped and self.driving:
+            self.until = view + self.cfg.drive.yield_views
+        self.est = self.fixes.estimate(view, odo)
+        action = None
+        if self.est is not None and view >= self.until:
+            action = self.lattice.action(self.values, self.est)
+        self.driving = action is not None
+        return action
+
+    def pose_at(self, node: int) -> np.ndarray | None:
+        """The drive's map pose where homing should start from ``node``: the vote of the
+        recent fixes is nearer the robot than one frame's pose (dev: a median 0.125 m against
+        0.165 m); None off the drive's part of the map or without a fix."""
+        if self.est is not None and self.map_part[node] == self.part:
+            return self.est
+        return None
