@@ -142,3 +142,26 @@ def test_help_shows_the_config_defaults(command: list[str], shown: list[object])
     text = " ".join(result.output.split())
     for value in shown:
         assert f"(default: {value})" in text, value
+
+
+def test_every_option_has_its_own_one_line_help() -> None:
+    import typer
+
+    commands = typer.main.get_command(app).commands
+    for name in ("collect", "fit", "evaluate"):
+        for param in commands[name].params:
+            if param.name == "help":
+                continue
+            text = getattr(param, "help", None)
+            assert text and "\n" not in text and len(text) <= 120, (name, param.name, text)
+    sets = {n: next(p.help for p in commands[n].params if p.name == "overrides") for n in commands
+            if n in ("collect", "fit", "evaluate")}  # fmt: skip
+    assert "env.KEY" in sets["collect"] and "reach.KEY" in sets["fit"]
+    assert "nav.KEY" in sets["evaluate"] and len(set(sets.values())) == 3
+    assert all("env." not in sets[n] for n in ("fit", "evaluate"))
+
+
+def test_collect_help_shows_one_default_for_workers() -> None:
+    result = runner.invoke(app, ["collect", "--help"], env={"COLUMNS": "200"})
+    line = next(ln for ln in result.output.splitlines() if "--workers" in ln)
+    assert "(default: CPU cores)" in line and line.count("default") == 1, line

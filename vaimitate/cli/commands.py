@@ -13,7 +13,9 @@ import typer
 from vaimitate import config as C
 from vaimitate.cli.common import (
     CONFIGS,
-    Overrides,
+    CollectOverrides,
+    EvalOverrides,
+    FitOverrides,
     clean_errors,
     config_path,
     progress_bar,
@@ -38,13 +40,15 @@ def collect(
         int | None, typer.Option(help="Target total of stored transitions (default: 70000).")
     ] = None,
     out: Annotated[Path, typer.Option(help="Dataset folder.")] = Path("data/exploration"),
-    workers: Annotated[int, typer.Option(help="Worker processes (default: CPU cores).")] = 0,
+    workers: Annotated[
+        int | None, typer.Option(help="Worker processes (default: CPU cores).")
+    ] = None,
     seed: Annotated[int | None, typer.Option(help="Base seed of the dataset (default: 0).")] = None,
     config: Annotated[Path | None, typer.Option(help="YAML (or name in configs/collect/).")] = None,
     env_config: Annotated[
         Path | None, typer.Option("--env", help="Environment YAML (or name in configs/env/).")
     ] = None,
-    overrides: Overrides = None,
+    overrides: CollectOverrides = None,
     shards: Annotated[
         str | None, typer.Option(help="Only shards START:END (split a dataset across machines).")
     ] = None,
@@ -69,7 +73,7 @@ def collect(
             out,
             env,
             cfg,
-            workers or os.cpu_count() or 1,
+            workers if workers is not None else os.cpu_count() or 1,
             shard_range,
             overwrite,
             warn=lambda m: console.print(f"[yellow]{m}"),
@@ -114,7 +118,7 @@ def fit(
     devices: Annotated[str, typer.Option(help="Devices (auto, or a count: 2 = DDP).")] = "auto",
     resume: Annotated[Path | None, typer.Option(help="Resume from this last.ckpt.")] = None,
     config: Annotated[Path | None, typer.Option(help="YAML (or name in configs/fit/).")] = None,
-    overrides: Overrides = None,
+    overrides: FitOverrides = None,
     runs: Annotated[Path, typer.Option(help="Folder of run folders.")] = Path("runs"),
     name: Annotated[
         str | None, typer.Option(help="Run folder name (default: time-variant).")
@@ -174,8 +178,7 @@ def evaluate(
         list[str] | None,
         typer.Option(
             help="random | inverse | zsi | ours | nav (repeatable; default: the checkpoints' "
-            "models; nav: planning on each checkpoint's exploration data with its reach "
-            "stage, so it needs the reach heads)."
+            "models; nav needs the reach heads)."
         ),
     ] = None,
     episodes: Annotated[
@@ -187,7 +190,7 @@ def evaluate(
     config: Annotated[
         Path | None, typer.Option(help="YAML (or name in configs/evaluate/).")
     ] = None,
-    overrides: Overrides = None,
+    overrides: EvalOverrides = None,
     videos: Annotated[int, typer.Option(help="Trials per method and episode to film.")] = 1,
     runs: Annotated[Path, typer.Option(help="Where to look for the latest run.")] = Path("runs"),
 ) -> None:

@@ -12,10 +12,23 @@ import typer
 from vaimitate import config as C
 
 CONFIGS = Path(__file__).resolve().parents[2] / "configs"
-Overrides = Annotated[
+# `--set`, with each command's own help: what its keys are
+CollectOverrides = Annotated[
     list[str] | None,
     typer.Option(
-        "--set", help="Override a config key: key=value (collect: env keys as env.KEY); repeatable."
+        "--set", help="Override a collect key: key=value, an env key as env.KEY; repeatable."
+    ),
+]
+FitOverrides = Annotated[
+    list[str] | None,
+    typer.Option(
+        "--set", help="Override a fit key: key=value, a reach stage key as reach.KEY; repeatable."
+    ),
+]
+EvalOverrides = Annotated[
+    list[str] | None,
+    typer.Option(
+        "--set", help="Override an evaluate key: key=value, a nav agent key as nav.KEY; repeatable."
     ),
 ]
 
