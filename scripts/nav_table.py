@@ -2,7 +2,7 @@
 
     .venv/bin/python scripts/nav_table.py results/nav > results/nav/table.md
 
-One row per folder <run>-<episodes>[-<ablation>], or <tag>-s<seed>-<episodes> (round 26):
+One row per folder <run>-<episodes>[-<tag>] (scripts/nav_study's names) or <tag>-s<seed>-<episodes>:
 successes with their Wilson 95 % interval, SPL, mean steps of the successful trials, the
 graph's loop-closure precision, the share of episodes whose goal was attached to a node
 inside the success region, and the failure causes.

@@ -12,7 +12,9 @@ PROBES = sorted(p for p in (ROOT / "scripts" / "probes").glob("*.py") if p.name 
 
 
 def _gen_reference():
-    spec = importlib.util.spec_from_file_location("gen_reference", ROOT / "scripts/gen_reference.py")
+    spec = importlib.util.spec_from_file_location(
+        "gen_reference", ROOT / "scripts/gen_reference.py"
+    )
     assert spec and spec.loader
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
@@ -57,6 +59,30 @@ def test_relative_links_resolve() -> None:
             if "://" in target or target.startswith("mailto:"):
                 continue
             assert (doc.parent / target).exists(), f"{doc.name}: {target}"
+
+
+def test_every_setting_the_product_docs_name_exists() -> None:
+    """``--set KEY=V`` and ``nav.KEY=`` in the README, results, design and the study script name
+    keys of today's configs (the research log quotes old keys with their commit, and is not
+    checked)."""
+    from vaimitate import config as C
+
+    named = re.compile(r"--set[ =]+([a-z_][a-z_.]*)=|PART=\w+|\b(nav\.[a-z_.]*[a-z_])=")
+    classes = (C.FitConfig, C.EvalConfig, C.CollectConfig)
+    files = ["README.md", "docs/results.md", "docs/design.md", "scripts/nav_study"]
+    for name in files:
+        for m in named.finditer((ROOT / name).read_text()):
+            key = m.group(1) or m.group(2)
+            if not key or key == "key":  # the generic `--set key=value`
+                continue
+            known = False
+            for cls in classes:
+                try:
+                    C.from_dict(cls, C.parse_overrides([f"{key}=0"]))
+                    known = True
+                except C.ConfigError as e:
+                    known = known or "unknown config key" not in str(e)
+            assert known, f"{name}: `{key}` is not a config key (see docs/reference.md)"
 
 
 def test_probes_are_few_and_each_says_how_to_run_it_and_its_control() -> None:

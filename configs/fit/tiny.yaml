@@ -1,4 +1,6 @@
-# A few seconds on CPU: smoke tests and the quick-start on a small dataset.
+# A fit of a few seconds on CPU, for the tests (tests/conftest.py, test_fit.py, ...): a small
+# model, short windows, two epochs and a reach stage of a few dozen steps. The quickstart does
+# not use it: scripts/quickstart sets its own smaller-than-default values with --set.
 dim: 64
 batch_size: 4
 window: 12
