@@ -47,24 +47,16 @@ def in_frame(pose: np.ndarray, origin: np.ndarray) -> np.ndarray:
 
 def probe_agent(checkpoint: Path) -> tuple:
     """(system, the default nav agent, its dataset's folder, its catalog, (F, 3) float64
-    recorded poses: for diagnosis only)."""
+    recorded poses: for diagnosis only). The agent's metric map is ``agent.metric_map``."""
     from vaimitate.config import NavConfig
     from vaimitate.data.frames import load_catalog
-    from vaimitate.navigate.nav_build import data_folder, make_nav_agent
+    from vaimitate.navigate.nav.build import data_folder, make_nav_agent
 
     system = load_system(checkpoint)
     agent = make_nav_agent(system, checkpoint, NavConfig())
     folder = data_folder(checkpoint, NavConfig())
     cat = load_catalog(folder)
     return system, agent, folder, cat, np.asarray(cat.pose, np.float64)
-
-
-def goal_place(pose: np.ndarray, part: np.ndarray, nodes: list[int]) -> np.ndarray:
-    """The agent's rule for the goal's place on the map, (3,): the median position of the goal
-    nodes on the best one's part of the map, and the best one's heading."""
-    nodes_ = np.asarray(nodes)
-    same = nodes_[part[nodes_] == part[nodes_[0]]]
-    return np.r_[np.median(pose[same, :2], axis=0), pose[nodes_[0], 2]]
 
 
 def align(est: np.ndarray, true: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -122,9 +114,10 @@ def goal_kind(args: argparse.Namespace) -> str:
 
 def order_counts(order, truth, goal, pose, part, fits, success_m, success_deg) -> np.ndarray:
     """order: (K,) candidates best first -> (4,) int: its first node in the success region,
-    any of its first 5, all of them, and the goal's place from the first 5 (``goal_place``)
+    any of its first 5, all of them, and the goal's place from the first 5 (the agent's rule)
     more than ``success_m`` from the goal in the room (1 where its part has no fit)."""
     from vaimitate.navigate.diagnosis import pose_error
+    from vaimitate.navigate.nav.goal import goal_place
 
     m, deg = pose_error(truth[order[:5]], goal)
     ok = (m <= success_m) & (deg <= success_deg)

@@ -29,6 +29,7 @@ Positive control (``--at-frames``): a goal at a recorded frame's pose re-renders
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 import cv2
@@ -98,11 +99,12 @@ def main() -> None:
     args = ap.parse_args()
     cfg, ecfg = NavConfig(), EvalConfig()
     from vaimitate.navigate.diagnosis import pose_error
-    from vaimitate.navigate.goal import goal_scores
+    from vaimitate.navigate.nav.goal import CANDIDATES, attach_goal
 
     system, agent, folder, cat, truth = probe_agent(args.checkpoint)
     frames = MemoryFrames(cat, folder / ".cache").array
-    pose, part = agent.map_pose, agent.map_part
+    pose, part = agent.metric_map
+    every = dataclasses.replace(cfg, goal=dataclasses.replace(cfg.goal, nodes=CANDIDATES))
     fits = map_fits(pose, part, truth)
     counts: dict[str, np.ndarray] = {}
     rows, wall = [], {True: [], False: []}  # wall distance of goals whose place is off / not
@@ -112,8 +114,9 @@ def main() -> None:
         for goal in goals:
             rgb = world.camera.render(*goal)
             grey = to_model_view(rgb[None])[0]
-            ug = agent._unit(rgb if agent.reads_rgb else grey)
-            found, _ = goal_scores(agent.scorer, agent.u, agent.memory, ug, cfg)
+            ug = agent.embed(rgb if agent.reads_rgb else grey)
+            # every candidate, best first by the agent's score (its goal nodes are the first)
+            found = np.asarray(attach_goal(agent.scorer, agent.u, cat.segment, ug, every))
             d = pixel_distance(patch_normalise(grey), patch_normalise(frames[found]), args.shift)
             g = np.asarray(goal, np.float64)
             for name, order in orders(found, d).items():

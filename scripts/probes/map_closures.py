@@ -34,6 +34,9 @@ from vaimitate.learn.checkpoint import load_system
 from vaimitate.learn.odometry import catalog_odometry
 from vaimitate.navigate.diagnosis import CLOSURE_DEG, CLOSURE_M, pose_error
 from vaimitate.navigate.nav import posegraph
+from vaimitate.navigate.nav.build import graph_closures, node_features
+from vaimitate.navigate.nav.cache import Cache
+from vaimitate.navigate.nav.scores import SCORES
 
 
 def wrong(poses: np.ndarray, pairs: np.ndarray) -> np.ndarray:
@@ -72,18 +75,13 @@ def main() -> None:
     ap.add_argument("--inject", type=int, default=2000, help="wrong closures, positive control")
     ap.add_argument("--seed", type=int, default=0)
     args = ap.parse_args()
-    # the nav stack's build, imported where it is used
-    from vaimitate.navigate.graph import graph_closures
-    from vaimitate.navigate.nav_build import node_features
-
-    from vaimitate.navigate.nav.scores import SCORES
-
     cfg = NavConfig()
     system = load_system(args.checkpoint)
     cat = load_catalog(args.data)
-    _, u = node_features(system, args.checkpoint, args.data, cat)
+    cache = Cache(args.data)
+    u = node_features(system, args.checkpoint, cache, cat)
     scorer = SCORES[cfg.score](system, system.reach_heads)
-    pairs = np.asarray(graph_closures(scorer, u, cat, args.data, cfg), np.int64)
+    pairs = np.asarray(graph_closures(scorer, u, cat, cache, cfg), np.int64)
     poses = np.asarray(cat.pose, np.float64)
     segment = np.asarray(cat.segment)
     local = catalog_odometry(cat)

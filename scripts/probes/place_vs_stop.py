@@ -27,7 +27,9 @@ import json
 from pathlib import Path
 
 import numpy as np
-from common import goal_place, in_frame, map_fits, probe_agent  # scripts/probes/common.py
+from common import in_frame, map_fits, probe_agent  # scripts/probes/common.py
+
+from vaimitate.navigate.nav.goal import goal_place
 
 
 def main() -> None:
@@ -37,7 +39,7 @@ def main() -> None:
     ap.add_argument("--control", action="store_true", help="positive control")
     args = ap.parse_args()
     _, agent, _, _, truth = probe_agent(args.checkpoint)
-    pose, part = agent.map_pose, agent.map_part
+    pose, part = agent.metric_map
     fits = map_fits(pose, part, truth, least=1)
     for run in args.runs:
         goals = {e["name"]: np.asarray(e["goal"]) for e in
