@@ -6,7 +6,6 @@ import os
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import h5py
@@ -19,6 +18,7 @@ from vaimitate.config import CollectConfig, EnvConfig, EvalConfig, FitConfig
 from vaimitate.data import schema
 from vaimitate.data.collect import collect
 
+from .test_cli_errors import wait_for
 from .test_data import arrays
 
 runner = CliRunner()
@@ -88,6 +88,27 @@ def test_data_commands_on_bad_folders(tmp_path: Path, dataset_copy: Path) -> Non
     ]
 
 
+def children(pid: int) -> list[int]:
+    """Processes whose parent is ``pid`` (Linux: /proc)."""
+    out = []
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:  # it ended while we looked
+            continue
+        if int(fields[1]) == pid:
+            out.append(int(stat.parent.name))
+    return out
+
+
+def alive(pid: int) -> bool:
+    """Whether process ``pid`` still runs (a zombie, waiting for its reaper, does not)."""
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] != "Z"
+    except OSError:
+        return False
+
+
 @pytest.mark.slow
 def test_sigkill_mid_collect_then_resume_equals_uninterrupted(tmp_path: Path) -> None:
     cfg = CollectConfig(steps=200, shard_size=25, seed=11)  # 8 shards, as 400 in 50s did
@@ -111,14 +132,16 @@ def test_sigkill_mid_collect_then_resume_equals_uninterrupted(tmp_path: Path) ->
         str(out),
     ]
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    deadline = time.time() + 60
-    while len(list(out.glob("shard-*.h5"))) < 2 and time.time() < deadline:
-        time.sleep(0.05)
+    # a complete shard: each is written to a temporary file and renamed when whole
+    wait_for(lambda: any(out.glob("shard-*.h5")), "a complete shard")
+    workers = children(proc.pid)
     os.kill(proc.pid, signal.SIGKILL)  # the main process only: its workers must notice and stop
     proc.wait()
-    time.sleep(1.0)
+    # an orphaned worker stops at the end of its shard, before writing it; one caught writing
+    # finishes: count the shards once every worker is gone
+    wait_for(lambda: not any(alive(w) for w in workers), "the orphaned workers to stop")
     done = len(list(out.glob("shard-*.h5")))
-    assert 2 <= done < 8, "kill came too late to test a resume"
+    assert 1 <= done < 8, "kill came too late to test a resume"
     res = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
     assert res.returncode == 0, res.stderr
     a, b = arrays(out), arrays(ref)

@@ -313,8 +313,11 @@ def test_policy_agent_forgets_after_a_bump_and_resets_its_lstm(
 
 
 def test_cli_evaluate_bad_input(tiny_checkpoints: dict[str, Path], tmp_path: Path) -> None:
+    outputs: list[str] = []
+
     def run(*args: str) -> tuple[int, str]:
         r = runner.invoke(app, ["evaluate", "--out", str(tmp_path / "o"), *args])
+        outputs.append(r.output)
         return r.exit_code, r.output
 
     code, text = run("--checkpoint", str(tmp_path / "missing.ckpt"))
@@ -344,7 +347,9 @@ def test_cli_evaluate_bad_input(tiny_checkpoints: dict[str, Path], tmp_path: Pat
     assert code == 2 and "lstm_reset must be 0 (never)" in text
     code, text = run("--checkpoint", ours, "--set", "motion=wheels")
     assert code == 2 and "unknown motion 'wheels'" in text
-    assert all("Traceback" not in t for t in (text,))
+    assert len(outputs) == 10
+    assert all("Traceback" not in t and len(t.strip().splitlines()) == 1 for t in outputs)
+    assert not (tmp_path / "o").exists()  # no run got far enough to write anything
 
 
 def test_test_motion_changes_the_body_not_the_frames(world: World) -> None:

@@ -6,7 +6,7 @@ from __future__ import annotations
 import os
 from contextlib import nullcontext
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Any
 
 import typer
 
@@ -57,7 +57,7 @@ def collect(
     ] = False,
 ) -> None:
     """Explore the room with random actions (ZSI protocol) and write HDF5 shards."""
-    with clean_errors():
+    with clean_errors("interrupted: complete shards are kept; rerun the same command to resume"):
         from rich.console import Console
 
         from vaimitate.data.collect import prepare, run_job
@@ -140,7 +140,7 @@ def fit(
     action_weight, policy_state=carry (the LSTM state carried across a segment's windows)
     and policy_target=odometry (the policy learns the move toward the goal by the window's
     integrated actions instead of the explorer's action: a positive control)."""
-    with clean_errors():
+    with clean_errors("interrupted: rerun with --resume RUN/checkpoints/last.ckpt to go on"):
         from vaimitate.learn.fit import fit as run_fit
 
         base = C.read_yaml(config_path(config, "fit")) if config else {}
@@ -178,7 +178,7 @@ def evaluate(
         list[str] | None,
         typer.Option(
             help="random | inverse | zsi | ours | nav (repeatable; default: the checkpoints' "
-            "models; nav needs the reach heads)."
+            "models; see above)."
         ),
     ] = None,
     episodes: Annotated[
@@ -194,8 +194,13 @@ def evaluate(
     videos: Annotated[int, typer.Option(help="Trials per method and episode to film.")] = 1,
     runs: Annotated[Path, typer.Option(help="Where to look for the latest run.")] = Path("runs"),
 ) -> None:
-    """Goal-finding trials from four spawn points: the paper's Table IV, JSON and pictures."""
-    with clean_errors():
+    """Goal-finding trials from four spawn points: the paper's Table IV, JSON and pictures.
+
+    Every agent plays the same trials. The random walker stops by the first checkpoint's stop
+    rule (the latest run's if none is given: without a stop rule it could never succeed); the
+    nav agent plans on each checkpoint's exploration data and needs its reach heads. The
+    outputs are written whole at the end: an interrupted run leaves none."""
+    with clean_errors("interrupted: nothing was written (a run's outputs are written whole)"):
         from datetime import datetime
 
         from vaimitate.navigate import evaluate as G
@@ -209,8 +214,8 @@ def evaluate(
             raise C.ConfigError(f"--trials must be at least 1, got {cfg.trials}")
         names = agent or []
         ckpts = list(checkpoint or [])
-        if not ckpts and names != ["random"]:
-            ckpts = [G.latest_checkpoint(runs)]
+        if not ckpts:
+            ckpts = [_latest_checkpoint(G, runs, names)]
         agents, systems = G.build_agents(names, ckpts, cfg)
         out = out or Path("results") / f"eval-{datetime.now():%Y%m%d-%H%M%S}"
         progress = TrialBar() if on_terminal() else TrialLines()
@@ -221,3 +226,18 @@ def evaluate(
             f"written to {out}/ (table.md, trials.json, summary.json, "
             f"{len(summary['figures'])} figures, videos)"
         )
+
+
+def _latest_checkpoint(G: Any, runs: Path, agents: list[str]) -> Path:
+    """The newest run's checkpoint; the random walker needs one too, for its stop rule."""
+    from vaimitate.learn.checkpoint import FitError
+
+    try:
+        return G.latest_checkpoint(runs)
+    except FitError:
+        if agents != ["random"]:
+            raise
+        raise FitError(
+            f"agent 'random' stops by a checkpoint's stop rule (without one it never stops, so "
+            f"never succeeds) and there is none under {runs}/: pass --checkpoint"
+        ) from None

@@ -34,8 +34,9 @@ EvalOverrides = Annotated[
 
 
 @contextmanager
-def clean_errors() -> Iterator[None]:
-    """Turn the errors a user can cause into one line on stderr and exit code 2."""
+def clean_errors(interrupted: str = "interrupted") -> Iterator[None]:
+    """Turn the errors a user can cause into one line on stderr and exit code 2, and Ctrl-C
+    (or SIGTERM where the command turns it into one) into ``interrupted`` and exit code 130."""
     from vaimitate.data.collect import CollectError
     from vaimitate.data.shards import ShardError
     from vaimitate.data.validate import DatasetError
@@ -56,11 +57,7 @@ def clean_errors() -> Iterator[None]:
         typer.secho(f"error: {e}", err=True, fg="red")
         raise typer.Exit(2) from None
     except KeyboardInterrupt:
-        typer.secho(
-            "interrupted: complete shards are kept; rerun the same command to resume",
-            err=True,
-            fg="yellow",
-        )
+        typer.secho(interrupted, err=True, fg="yellow")
         raise typer.Exit(130) from None
 
 
@@ -77,7 +74,12 @@ def config_path(path: Path | None, kind: str) -> Path | None:
     named = CONFIGS / kind / f"{path}.yaml"
     if named.exists():
         return named
-    raise C.ConfigError(f"config '{path}' not found (nor {named})")
+    if path.suffix in (".yaml", ".yml") or len(path.parts) > 1:
+        raise C.ConfigError(f"config file {path} not found")
+    known = ", ".join(sorted(p.stem for p in (CONFIGS / kind).glob("*.yaml")))
+    raise C.ConfigError(
+        f"config '{path}' not found: no such file, nor a name in configs/{kind}/ ({known})"
+    )
 
 
 def progress_bar(description: str, unit: str = "steps") -> tuple[Any, Any]:

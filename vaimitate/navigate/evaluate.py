@@ -33,6 +33,7 @@ from vaimitate.navigate.plots import (
     trajectory_maps,
     trial_video,
 )
+from vaimitate.navigate.report import staged
 from vaimitate.navigate.trials import (
     Trial,
     failures,
@@ -164,12 +165,29 @@ def evaluate(
     videos: int = 1,
 ) -> dict[str, Any]:
     """Run every agent on every trial; write table.md (Table IV and the failure breakdown),
-    trials.json (each trial with its ``diagnosis``), summary.json, figures."""
+    trials.json (each trial with its ``diagnosis``), summary.json, figures: all at the end, so
+    an interrupted run leaves nothing that looks complete (report.py)."""
     room, raw = load_episodes(cfg.episodes)
     cfg = file_checks(cfg)  # e.g. near.yaml: 5-15 actions, goal may be in view
     env = with_motion(check_environment(systems, room), cfg.motion)
-    out.mkdir(parents=True, exist_ok=True)
     start_time = time.perf_counter()
+    with staged(out) as stage:
+        summary = _run(agents, systems, cfg, env, raw, stage, progress, videos)
+        summary["seconds"] = round(time.perf_counter() - start_time, 1)
+        (stage / "summary.json").write_text(json.dumps(summary, indent=1))
+    return summary
+
+
+def _run(
+    agents: list[Agent],
+    systems: list[VARSystem],
+    cfg: EvalConfig,
+    env: dict[str, Any],
+    raw: list[Episode],
+    out: Path,
+    progress: TrialProgress | None,
+    videos: int,
+) -> dict[str, Any]:
     truths = graph_truths(agents)  # recorded poses of graph agents' memories: the report's only
     with world_from_description(env) as world:
         episodes = [check_episode(world, ep, cfg) for ep in raw]
@@ -215,30 +233,22 @@ def evaluate(
             row["closures"] = len(truth.pairs) if truth is not None else None
             row["closure_precision"] = truth.precision if truth is not None else None
             row["causes"] = {c: n for c, n in causes.items() if c not in ("method", "trials")}
-        figures = [str(p) for p in trajectory_maps(env, episodes, trials, out)]
+        figures = [p.name for p in trajectory_maps(env, episodes, trials, out)]
     grey = to_model_view(np.stack(views)) if views else None
     for s in systems:
         if grey is not None and s.cfg.model != "inverse":
             sim = action_similarity(s, grey)
-            figures.append(
-                str(
-                    similarity_figure(
-                        sim,
-                        f"{method_name(s)}: action similarity",
-                        out / f"similarity-{method_name(s)}.png",
-                    )
-                )
-            )
+            name = f"similarity-{method_name(s)}.png"
+            similarity_figure(sim, f"{method_name(s)}: action similarity", out / name)
+            figures.append(name)
     summary = {
         "config": to_dict(cfg),
         "episodes": [vars(ep) for ep in episodes],
         "rows": rows,
         "figures": figures,
-        "seconds": round(time.perf_counter() - start_time, 1),
     }
     (out / "table.md").write_text(md + "\n")
     (out / "trials.json").write_text(json.dumps([trial_dict(t) for t in trials]))
-    (out / "summary.json").write_text(json.dumps(summary, indent=1))
     return summary
 
 
