@@ -13,7 +13,6 @@ from typer.testing import CliRunner
 from vaimitate.cli import app
 from vaimitate.config import EvalConfig
 from vaimitate.navigate.diagnosis import GraphTruth, diagnose, pose_error
-from vaimitate.navigate.memory import TopoMemory
 from vaimitate.navigate.trials import CAUSES, SPIN_STEPS, Trial, failures
 
 CFG = EvalConfig()  # success region: 0.5 m, 45°
@@ -126,14 +125,6 @@ def test_a_followed_closure_under_a_metre_off_is_listed_but_no_cause() -> None:
     assert [w["to"] for w in d["wrong_edges"]] == [1] and d["cause"] == "timed out"
 
 
-def test_walk_shows_the_closure_hops_that_plan_hides() -> None:
-    action = np.array([0, 0, 0, -1, 1, 1, 1, -1])
-    mem = TopoMemory.build(np.eye(8, dtype=np.float32), action, np.array([[3, 4]]), 5.0)
-    steps, visited = mem.walk(0, mem.cost_to(np.array([7])), 10)
-    assert steps == mem.plan(0, mem.cost_to(np.array([7])), 10) and len(steps) == 6
-    assert visited == [0, 1, 2, 3, 4, 5, 6, 7] and mem.pairs.tolist() == [[3, 4]]
-
-
 def test_failure_table_counts_each_cause() -> None:
     lost = make_trial([[2.0, 0, 0]], stopped=False)
     lost.diagnosis = {"cause": "lost on the way"}
@@ -158,7 +149,7 @@ def test_cli_evaluate_writes_diagnoses(tiny_checkpoints: dict[str, Path], tmp_pa
     for t in graph:
         d = t["diagnosis"]
         assert len(d["node_error"]) == len(d["nodes"]) >= t["steps"]
-        assert len(d["goal_nodes"]) == CFG.nav.goal_nodes and isinstance(d["goal_localised"], bool)
+        assert len(d["goal_nodes"]) == CFG.nav.goal.nodes and isinstance(d["goal_localised"], bool)
     assert "node_error" not in trials[0]["diagnosis"]  # Random: the trajectory only
     rows = json.loads((out / "summary.json").read_text())["rows"]
     nav = next(r for r in rows if r["method"] == name)

@@ -332,6 +332,8 @@ def test_a_damaged_closures_cache_is_rebuilt(
     system = load_system(ckpt)
     # unverified and loose enough that the tiny graph has closures
     cfg = nav_config(f"data={dataset_copy}", "closures=mutual", "graph.closure_dist=2.0")
+    for old in (dataset_copy / ".cache").glob("nav-closures-*.npy"):  # other tests' graphs
+        old.unlink()
     first = build.make_nav_agent(system, ckpt, cfg).memory
     (cache,) = (dataset_copy / ".cache").glob("nav-closures-*.npy")
     whole = np.load(cache)  # the closures before the map's check (nav.graph.map_check)
@@ -396,6 +398,8 @@ def test_the_metric_map_is_cached_and_a_damaged_cache_solved_again(
     ckpt = tiny_checkpoints["ours"]
     system = load_system(ckpt)
     cfg = nav_config(f"data={dataset_copy}", "closures=mutual", "graph.closure_dist=2.0")
+    for old in (dataset_copy / ".cache").glob("nav-map-*.npz"):  # other tests' maps
+        old.unlink()
     first = build.make_nav_agent(system, ckpt, cfg)
     (cache,) = (dataset_copy / ".cache").glob("nav-map-*.npz")
     cat = load_catalog(dataset_copy)

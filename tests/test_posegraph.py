@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 
 from vaimitate.learn.odometry import segment_odometry
-from vaimitate.navigate.posegraph import checked, solve
+from vaimitate.navigate.nav.posegraph import checked, solve
 
 STEP, TURN = 0.1, 15.0
 

@@ -154,7 +154,8 @@ def metric_map(cat: Catalog, pairs: np.ndarray, cache: Cache) -> dict[str, np.nd
     map poses, ``part`` (F,) connected sets, ``keep`` (C,) the closures kept; cached by the
     closures, the data and the solver's code (about 3 s on 70K frames)."""
     code = b"".join(Path(m.__file__).read_bytes() for m in (posegraph, odometry))
-    path = cache.path("map", key(np.ascontiguousarray(pairs).tobytes(), cat.fingerprint, code))
+    k = key(np.ascontiguousarray(pairs).tobytes(), cat.fingerprint, code)
+    path = cache.path("map", k, ".npz")
 
     def ok(z: dict[str, np.ndarray]) -> bool:
         return z["pose"].shape == (len(cat.action), 3) and z["keep"].shape == (len(pairs),)

@@ -67,6 +67,8 @@ class Cache:
 
     def save(self, path: Path, entry: Entry) -> None:
         """Atomically, then the kind's least recently used entries beyond ``keep`` go."""
+        if isinstance(entry, dict) != (path.suffix == ".npz"):
+            raise ValueError(f"{path.name}: named arrays go to .npz, one array to .npy")
         path.parent.mkdir(parents=True, exist_ok=True)
         tmp = path.with_suffix(f".{os.getpid()}.tmp{path.suffix}")
         if isinstance(entry, dict):
