@@ -26,7 +26,7 @@ from vaimitate.config import NavConfig
 from vaimitate.data.frames import load_catalog
 from vaimitate.learn.checkpoint import load_system
 from vaimitate.learn.reach_stage import reads_rgb, stage_frames
-from vaimitate.navigate.nav_build import make_nav_agent
+from vaimitate.navigate.nav.build import make_nav_agent
 
 
 def _timed(agent, goals: np.ndarray, views: np.ndarray) -> tuple[float, float]:
@@ -54,7 +54,7 @@ def main(argv: list[str] | None = None) -> dict:
     system = load_system(args.checkpoint)
     cat = load_catalog(args.data)
     cfg = NavConfig(data=str(args.data))
-    macro = make_nav_agent(system, args.checkpoint, cfg)
+    macro = make_nav_agent(system, args.checkpoint, dataclasses.replace(cfg, execute="macro"))
     drive = make_nav_agent(system, args.checkpoint, dataclasses.replace(cfg, execute="map"))
     kind = "rgb" if reads_rgb(system.reach_heads) else "pixels"
     frames = stage_frames(cat, args.data / ".cache", kind)
@@ -69,14 +69,14 @@ def main(argv: list[str] | None = None) -> dict:
     ours_reset, ours_view = np.mean(runs[id(drive)], axis=0)
     res = {
         "frames": len(frames),
-        "lattice_states": int(drive.lattice.moves.shape[0]),
+        "lattice_states": int(drive.drive.lattice.moves.shape[0]),
         "reset_s": round(ours_reset, 3),
         "bare_reset_s": round(bare_reset, 3),
         "ratio_reset_vs_bare": round(ours_reset / max(bare_reset, 1e-9), 3),
         "ms_per_view": round(1000 * ours_view, 2),
         "bare_ms_per_view": round(1000 * bare_view, 2),
         "ratio_view_vs_bare": round(ours_view / max(bare_view, 1e-9), 3),
-        "drove_views_last_run": drive.drove,
+        "drove_views_last_run": drive.drive.drove,
     }
     print(json.dumps(res, indent=1))
     print(f"per trial: ratio map/macro {res['ratio_reset_vs_bare']}")

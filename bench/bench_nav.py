@@ -30,12 +30,13 @@ from vaimitate.data.frames import load_catalog
 from vaimitate.learn.checkpoint import load_system
 from vaimitate.learn.odometry import catalog_odometry
 from vaimitate.learn.reach_stage import reads_rgb, stage_frames, view_features
-from vaimitate.navigate import posegraph
-from vaimitate.navigate.graph import graph_on, per_frame, verified_closures
-from vaimitate.navigate.memory import top_k
-from vaimitate.navigate.nav_build import make_nav_agent, metric_map, node_features
-from vaimitate.navigate.neighbours import mutual_neighbours
-from vaimitate.navigate.scores import HeadScore
+from vaimitate.navigate.nav import posegraph
+from vaimitate.navigate.nav.build import make_nav_agent, metric_map, node_features
+from vaimitate.navigate.nav.cache import Cache
+from vaimitate.navigate.nav.closures import per_frame, verified_closures
+from vaimitate.navigate.nav.neighbours import mutual_neighbours
+from vaimitate.navigate.nav.scores import HeadScore
+from vaimitate.navigate.nav.topo import TopoMemory, top_k
 
 
 def main(argv: list[str] | None = None) -> dict:
@@ -48,7 +49,8 @@ def main(argv: list[str] | None = None) -> dict:
     system = load_system(args.checkpoint)
     cat = load_catalog(args.data)
     start = time.perf_counter()
-    _, u = node_features(system, args.checkpoint, args.data, cat)
+    cache = Cache(args.data)
+    u = node_features(system, args.checkpoint, cache, cat)
     features_s = time.perf_counter() - start
     scorer = HeadScore(system, system.reach_heads)
     start = time.perf_counter()
@@ -58,7 +60,7 @@ def main(argv: list[str] | None = None) -> dict:
     mutual = mutual_neighbours(u, cat.segment, 5, 0.5, min_gap=10)
     bare_build = time.perf_counter() - start
     start = time.perf_counter()  # the closures_per_frame step alone, on as many candidates
-    per_frame(np.arange(len(mutual)), mutual, max(cfg.closures_per_frame, 1), len(u))
+    per_frame(np.arange(len(mutual)), mutual, max(cfg.graph.closures_per_frame, 1), len(u))
     spread_s = time.perf_counter() - start
 
     local = catalog_odometry(cat)  # the bare map: each segment's own odometry, unjoined
@@ -70,12 +72,12 @@ def main(argv: list[str] | None = None) -> dict:
     map_s = time.perf_counter() - start
     start = time.perf_counter()  # nav.map_check: the planner's graph without what it drops
     checked = pairs[posegraph.checked(cat.segment, pairs, kept)]
-    graph_on(u, cat, checked, args.data, cfg)
+    TopoMemory.build(u, cat.action, cat.segment, checked, cfg.graph.closure_cost)
     check_s = time.perf_counter() - start
 
-    metric_map(cat, pairs, args.data)  # solved, or read, and cached: the next read is warm
+    metric_map(cat, pairs, cache)  # solved, or read, and cached: the next read is warm
     start = time.perf_counter()
-    metric_map(cat, pairs, args.data)
+    metric_map(cat, pairs, cache)
     map_cached_s = time.perf_counter() - start
     make_nav_agent(system, args.checkpoint, cfg)
     start = time.perf_counter()  # every cache warm: what each evaluation pays to start
@@ -94,7 +96,7 @@ def main(argv: list[str] | None = None) -> dict:
     start = time.perf_counter()
     for v in views:
         q = view_features(system, system.reach_heads, v[None])[0]
-        top_k(u @ q, cfg.localise)
+        top_k(u @ q, cfg.localise.nearest)
     bare_step = (time.perf_counter() - start) / len(views)
     res = {
         "frames": len(u),

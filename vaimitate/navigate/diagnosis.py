@@ -1,9 +1,8 @@
 """Why a trial failed, from the simulator's truth: for the report only; no agent reads a pose.
 
 Agents expose what they did and the evaluator explains it. A graph agent (the `nav` agent)
-keeps ``trace``, one entry per ``act`` call, in memory indices:
-``{"node": believed node or None, "plan": path nodes planned at this view or [], "goal_nodes":
-[...]}``, and its ``memory`` keeps ``pairs`` (the loop closures) and ``source`` (the dataset
+keeps ``trace``, one ``TraceEntry`` (navigate/nav/agent.py: its declared schema) per ``act``
+call, in graph indices, and its ``memory`` keeps ``pairs`` (the loop closures) and ``source`` (the dataset
 folder). ``graph_truths`` loads that dataset's recorded poses (``catalog.pose``) once per folder.
 
 ``diagnose`` gives every trial a dict; any agent gets ``cause``, ``reached_without_stopping``,
@@ -18,7 +17,7 @@ believed node's path cost to the goal per view, or None), ``view_to_goal`` (the 
 view's same-place frames', or None), ``wrong_edges``
 ([{"step", "from", "to", "m", "deg"}]: wrong closures it followed), ``stop_view`` (the view the
 agent stopped or began homing at, or None) and ``stop_by`` (``stop``: the stop rule; ``arrive``:
-the metric map, ``nav.arrive_m``; or None).
+the metric map, ``nav.stop.arrive_m``; or None).
 
 A loop closure is wrong when its two frames were recorded more than ``CLOSURE_M`` or
 ``CLOSURE_DEG`` apart; a graph's closure precision is 1 - the share of wrong ones.
@@ -54,6 +53,7 @@ import numpy as np
 
 from vaimitate.config import EvalConfig
 from vaimitate.data.frames import load_catalog
+from vaimitate.navigate.nav.agent import TraceEntry
 from vaimitate.navigate.trials import Trial
 
 CLOSURE_M, CLOSURE_DEG = 0.5, 45.0
@@ -114,7 +114,7 @@ def graph_truths(agents: list[Any]) -> list[GraphTruth | None]:
     return out
 
 
-def _followed_wrong(trace: list[dict], truth: GraphTruth) -> list[dict]:
+def _followed_wrong(trace: list[TraceEntry], truth: GraphTruth) -> list[dict]:
     """The wrong closures the agent followed: a plan at view s crosses one, and at a view after
     s, up to its next plan, it believed it was at a node past the crossing."""
     out = []
@@ -134,7 +134,7 @@ def _followed_wrong(trace: list[dict], truth: GraphTruth) -> list[dict]:
 
 
 def _graph_part(
-    trial: Trial, goal: np.ndarray, cfg: EvalConfig, trace: list[dict], truth: GraphTruth
+    trial: Trial, goal: np.ndarray, cfg: EvalConfig, trace: list[TraceEntry], truth: GraphTruth
 ) -> dict[str, Any]:
     """The trace against the truth: goal nodes, per-view node error, followed wrong closures."""
     goals = list(dict.fromkeys(g for e in trace for g in e["goal_nodes"]))
@@ -176,7 +176,7 @@ def diagnose(
     trial: Trial,
     goal: tuple[float, float, float],
     cfg: EvalConfig,
-    trace: list[dict] | None = None,
+    trace: list[TraceEntry] | None = None,
     truth: GraphTruth | None = None,
 ) -> dict[str, Any]:
     """The trial's diagnosis dict (fields and cause rules: the module docstring)."""
