@@ -1,15 +1,13 @@
-"""Odometry from the recorded actions (learn/odometry.py) and the reach labels built on it."""
+"""Odometry from the recorded actions (learn/odometry.py) and the stop pairs built on it."""
 
 from __future__ import annotations
 
-import dataclasses
 from pathlib import Path
 
 import numpy as np
 import pytest
 import torch
 
-from vaimitate.config import ConfigError, ReachConfig
 from vaimitate.data.frames import load_catalog
 from vaimitate.learn.odometry import (
     catalog_odometry,
@@ -17,7 +15,7 @@ from vaimitate.learn.odometry import (
     segment_odometry,
     window_odometry,
 )
-from vaimitate.learn.reach import Frames, check_reach_config, reach_pairs
+from vaimitate.learn.reach import Frames
 from vaimitate.learn.threshold import across_pairs, odometry_pairs, pose_pairs
 
 F, R, L, N = 0, 1, 2, 3
@@ -50,72 +48,6 @@ def test_odometry_agrees_with_the_recorded_poses(tiny_dataset: Path) -> None:
     true_m, true_deg = relative(np.c_[pose[:, :2], pose[:, 2]], pairs)
     assert np.abs(m - true_m).max() < 1e-4 and np.abs(deg - true_deg).max() < 1e-3
     assert m.max() > 0.3  # the pairs are not all at one place
-
-
-def _loop_segment() -> tuple[np.ndarray, np.ndarray]:
-    """Frames 0-24: 24 left turns (a full circle, back at frame 0's pose); frames 24-42: left
-    90°, 6 forward, right 90° (frame 42 is 0.6 m to the left of frame 24, same heading)."""
-    action = np.array([L] * 24 + [L] * 6 + [F] * 6 + [R] * 6 + [-1])
-    return action, np.zeros(len(action), np.int64)
-
-
-def test_odometry_labels_see_a_return_and_a_step_to_the_side() -> None:
-    action, segment = _loop_segment()
-    odo = segment_odometry(action, segment, 0.1, 15.0)
-    frames = Frames(np.array([[0, len(action) - 1]]), len(action))
-    cfg = ReachConfig(labels="odometry", near=2, reach=5, max_gap=10, far_gap=12)
-    pairs, bins, weight = reach_pairs(frames, 60000, cfg, np.random.default_rng(0), odo)
-    by_pair = {
-        (int(i), int(j)): (int(b), float(w))
-        for (i, j), b, w in zip(pairs, bins, weight, strict=True)
-    }
-    assert by_pair.get((0, 24)) == (0, 1.0)  # a full circle later: the same place, surely
-    assert by_pair.get((24, 42)) == (3, 1.0)  # 0.6 m to the side, 18 actions: far
-    assert by_pair.get((0, 2)) == (0, 1.0) and by_pair.get((0, 3), (1,))[0] == 1  # 45° > 30°
-    # the gap labels call the return far (at a lower weight) and never see the side step
-    gaps = ReachConfig(near=2, reach=5, max_gap=10, far_gap=12, far_weight=0.2)
-    pairs, bins, weight = reach_pairs(frames, 60000, gaps, np.random.default_rng(0))
-    by_pair = {
-        (int(i), int(j)): (int(b), float(w))
-        for (i, j), b, w in zip(pairs, bins, weight, strict=True)
-    }
-    assert by_pair.get((0, 24)) == (3, pytest.approx(0.2))
-
-
-def test_beside_negatives_are_the_side_step_and_off_changes_nothing() -> None:
-    action, segment = _loop_segment()
-    odo = segment_odometry(action, segment, 0.1, 15.0)
-    frames = Frames(np.array([[0, len(action) - 1]]), len(action))
-    gaps = ReachConfig(near=2, reach=5, max_gap=10, far_gap=30, far_weight=0.2)
-    beside = dataclasses.replace(gaps, beside=0.2)
-    pairs, bins, weight = reach_pairs(frames, 500, beside, np.random.default_rng(0), odo)
-    tail = pairs[-100:]  # the beside share comes last: 0.2 of 500
-    m, deg = relative(odo, tail)
-    assert ((m >= 0.5) & (m <= 1.5) & (deg <= 45.0 + 1e-6)).all()
-    assert ((tail[:, 1] - tail[:, 0] > 10) & (tail[:, 1] - tail[:, 0] < 30)).all()
-    assert (bins[-100:] == 3).all() and (weight[-100:] == 1.0).all()
-    assert {(24, 42)} & {(int(i), int(j)) for i, j in tail}  # the step to the side is among them
-    # off (the default): the same draws as before the key existed
-    a = reach_pairs(frames, 500, gaps, np.random.default_rng(1), odo)
-    b = reach_pairs(frames, 500, gaps, np.random.default_rng(1))
-    assert all(np.array_equal(x, y) for x, y in zip(a, b, strict=True))
-    with pytest.raises(ValueError, match="odometry"):
-        reach_pairs(frames, 10, beside, np.random.default_rng(0))
-    with pytest.raises(ConfigError, match="reach.beside"):
-        check_reach_config(ReachConfig(beside=0.5))
-
-
-def test_odometry_labels_need_odometry_and_sound_settings() -> None:
-    frames = Frames(np.array([[0, 9]]), 10)
-    with pytest.raises(ValueError, match="odometry"):
-        reach_pairs(frames, 10, ReachConfig(labels="odometry"), np.random.default_rng(0))
-    for bad, match in (
-        ({"labels": "poses"}, "unknown reach.labels 'poses'"),
-        ({"near_m": 0.0}, "reach.near_m"),
-        ({"near_deg": 200.0}, "reach.near_deg"),
-    ):
-        with pytest.raises(ConfigError, match=match):
-            check_reach_config(ReachConfig(**bad))
 
 
 def test_window_odometry_is_segment_odometry_per_window() -> None:

@@ -11,9 +11,18 @@ from lightning.pytorch.callbacks import TQDMProgressBar
 
 from vaimitate.learn.progress import EpochLine, epoch_line, progress_callbacks
 
-# the only other lines a fit may print: the device, why it stopped, a resume, the run folder
-# the reach stage's one summary line is its own (learn/fit.py, reach_stage)
-EXPECTED = ("GPU available:", "`Trainer.fit` stopped:", "Restor", "reach stage:", "run folder:")
+# the only other lines a fit may print: the device, why it stopped, a resume, the run folder;
+# the reach stage's parts print a line every few steps and the stage its summary line
+# (learn/progress.py StepLine, learn/reach_run.py)
+EXPECTED = (
+    "GPU available:",
+    "`Trainer.fit` stopped:",
+    "Restor",
+    "reach encoder  step ",
+    "reach heads  step ",
+    "reach stage:",
+    "run folder:",
+)
 
 
 def test_epoch_line_format() -> None:

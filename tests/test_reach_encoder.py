@@ -13,13 +13,14 @@ import pytest
 import torch
 from typer.testing import CliRunner
 
+from tests.conftest import nav_config
 from vaimitate.cli import app
 from vaimitate.config import (
     CollectConfig,
     ConfigError,
     EnvConfig,
     EvalConfig,
-    NavConfig,
+    FitConfig,
     ReachConfig,
 )
 from vaimitate.data.collect import collect
@@ -27,9 +28,11 @@ from vaimitate.data.datamodule import segment_spans
 from vaimitate.data.frames import MemoryFrames, load_catalog, rgb_frames
 from vaimitate.learn.checkpoint import load_system
 from vaimitate.learn.reach import unit_features
+from vaimitate.learn.reach_fit import EncoderFit
 from vaimitate.learn.reach_stage import embed, stage_frames, train_encoder
+from vaimitate.learn.reach_trainer import ReachTrainers
 from vaimitate.navigate.episodes import load_episodes
-from vaimitate.navigate.nav_build import make_nav_agent
+from vaimitate.navigate.nav.build import make_nav_agent
 from vaimitate.navigate.trials import run_trial
 from vaimitate.sim.world import world_from_description
 
@@ -37,22 +40,27 @@ runner = CliRunner()
 
 
 @pytest.mark.parametrize("kind", ["pixels", "rgb"])
-def test_the_pixel_encoder_learns_the_gap_bins(tiny_dataset: Path, kind: str) -> None:
+def test_the_pixel_encoder_learns_the_gap_bins(
+    tiny_dataset: Path, kind: str, tmp_path: Path
+) -> None:
     cat = load_catalog(tiny_dataset)
     frames = stage_frames(cat, None, kind)
     assert frames.shape[1:] == ((42, 42) if kind == "pixels" else (84, 84, 3))
     # batch 32: half the time of 64 (round 23), and seed 0 still passes the bound below
     c = {"hidden": 32, "encoder_batch": 32, "encoder_lr": 1e-3, "encoder": kind}
-    cfg = ReachConfig(encoder_steps=120, **c)
-    encoder, losses = train_encoder(frames, segment_spans(cat), cfg, seed=0, dim=32)
-    assert encoder.rgb == (kind == "rgb")
-    assert len(losses) == 120
-    assert np.mean(losses[-20:]) < 0.8 * np.mean(losses[:20]), (losses[:5], losses[-5:])
-    e = embed(encoder, frames)
+
+    def trained(steps: int, name: str) -> EncoderFit:
+        cfg = FitConfig(dim=32, reach=ReachConfig(encoder_steps=steps, **c))
+        trainers = ReachTrainers(tmp_path / name, "cpu", 1, progress=False)
+        return train_encoder(frames, segment_spans(cat), cfg, 32, trainers)
+
+    fitted = trained(120, "long")
+    assert fitted.encoder.rgb == (kind == "rgb")
+    first, last = fitted.loss_report()  # the means of the first and the last 12 steps
+    assert last < 0.8 * first, (first, last)
+    e = embed(fitted.encoder, frames)
     assert e.shape == (len(frames), 32) and np.allclose(np.linalg.norm(e, axis=1), 1, atol=1e-5)
-    short = ReachConfig(encoder_steps=8, **c)
-    one, _ = train_encoder(frames, segment_spans(cat), short, seed=0, dim=32)
-    two, _ = train_encoder(frames, segment_spans(cat), short, seed=0, dim=32)
+    one, two = trained(8, "one").encoder, trained(8, "two").encoder
     assert np.array_equal(embed(one, frames), embed(two, frames))  # same seed, same encoder
     assert not np.array_equal(embed(one, frames), e)  # and training moved it
 
@@ -66,12 +74,12 @@ def test_the_pixel_reach_stage_feeds_the_nav_stack(
     )
     system = load_system(ckpt)
     assert system.reach_heads.encoder is not None
-    agent = make_nav_agent(system, ckpt, NavConfig(data=str(tiny_dataset), stop_p=1.0))
+    agent = make_nav_agent(system, ckpt, nav_config(f"data={tiny_dataset}", "stop.p=1.0"))
     assert agent.name == "Ours-C-N+nav(pixels)"
     frames = MemoryFrames(load_catalog(tiny_dataset), None).array
     # a dataset frame seen as a view gets exactly its node's features: the pixel embedding
     for k in (0, 7, len(frames) - 1):
-        assert np.allclose(agent._unit(frames[k]), agent.u[k], atol=1e-5)
+        assert np.allclose(agent.embed(frames[k]), agent.u[k], atol=1e-5)
     assert not np.allclose(agent.u[:8], unit_features(system, frames[:8]), atol=1e-2)  # not φ
     # the same checkpoint with heads on φ (reach.encoder=features): the stack reads φ
     run = tmp_path / "run"
@@ -83,7 +91,7 @@ def test_the_pixel_reach_stage_feeds_the_nav_stack(
     assert res.exit_code == 0, res.output
     plain = load_system(copy)
     assert plain.reach_heads.encoder is None
-    agent = make_nav_agent(plain, copy, NavConfig(data=str(tiny_dataset), stop_p=1.0))
+    agent = make_nav_agent(plain, copy, nav_config(f"data={tiny_dataset}", "stop.p=1.0"))
     assert agent.name == "Ours-C-N+nav"
     assert np.allclose(agent.u[:8], unit_features(plain, frames[:8]), atol=1e-5)
     # heads saved before reach.encoder existed (no key) still load, as heads on φ
@@ -106,11 +114,11 @@ def test_the_rgb_stack_sees_the_camera_frames(
     assert res.exit_code == 0, res.output
     assert json.loads((run / "summary.json").read_text())["reach"]["encoder"] == "rgb"
     system = load_system(ckpt)
-    agent = make_nav_agent(system, ckpt, NavConfig(data=str(tiny_dataset), stop_p=1.0))
+    agent = make_nav_agent(system, ckpt, nav_config(f"data={tiny_dataset}", "stop.p=1.0"))
     assert agent.reads_rgb and agent.name == "Ours-C-N+nav(rgb)"
     rgb = rgb_frames(load_catalog(tiny_dataset), None)
     for k in (0, 7, len(rgb) - 1):  # a dataset frame seen as a view gets its node's features
-        assert np.allclose(agent._unit(rgb[k]), agent.u[k], atol=1e-5)
+        assert np.allclose(agent.embed(rgb[k]), agent.u[k], atol=1e-5)
     seen: list[tuple] = []
     act = agent.act
     agent.act = lambda obs: seen.append(obs.shape) or act(obs)  # record, then the real act

@@ -7,7 +7,10 @@ from dataclasses import dataclass, field
 
 @dataclass(frozen=True)
 class ReachConfig:
-    """`fit`'s last stage: heads on frozen features for the `nav` agent (learn/reach_stage.py)."""
+    """`fit`'s last stage: heads on frozen features for the `nav` agent (learn/reach_stage.py).
+
+    Pairs of one segment are labelled by the actions between them (learn/reach.py
+    ``reach_pairs``). Its Trainer takes the main fit's precision, accelerator and devices."""
 
     enabled: bool = True
     """train the reachability head and the local controller after the main fit"""
@@ -30,20 +33,6 @@ class ReachConfig:
     far_weight: float = 0.2
     """... with this loss weight: a random walk in a small room comes back, so they are not
     sure negatives (other segments' frames are far with weight 1)"""
-    labels: str = "gaps"
-    """how a pair of one segment is labelled: gaps (by the actions between them: bin 0 is at
-    most ``near`` apart, pairs more than ``far_gap`` apart are far with ``far_weight``) or
-    odometry (by where the robot was, integrating its recorded actions, learn/odometry.py:
-    bin 0 is within ``near_m`` and ``near_deg`` however many actions apart, and pairs more
-    than ``max_gap`` apart that are not are far, weight 1; the other bins by gap)"""
-    near_m: float = 0.3
-    """labels=odometry: "the same place" is within this distance ..."""
-    near_deg: float = 30.0
-    """... and this heading difference"""
-    beside: float = 0.0
-    """share of each batch of pairs that are one segment's frames more than max_gap actions
-    apart that odometry (learn/odometry.py) puts 0.5-1.5 m apart with headings within 45°,
-    labelled far (weight 1): views beside each other, never a gap label's negative (0: none)"""
     controller_gap: int = 4
     """the local controller learns the first movement action toward frames 1..this ahead"""
     encoder: str = "pixels"
@@ -135,15 +124,16 @@ class FitConfig:
     resets, so its figures compare across settings"""
     detach_target: bool = False
     """stop gradients through the targets phi(s_t+1) (ICM does not)"""
-    stop_pairs: str = "pose"
-    """how validation frame pairs are labelled near/far for the stop threshold: pose (within
-    stop_m and stop_deg), pose-across (the same, pairs of two windows only, identical views
-    left out), odometry (pairs of one window, within stop_m and stop_deg by its integrated
-    actions: no pose read) or steps (1 step apart / 10+ steps apart) (learn/threshold.py)"""
+    stop_pairs: str = "odometry"
+    """how validation frame pairs are labelled near/far for the stop threshold: odometry
+    (pairs of one window, within stop_m and stop_deg by its integrated actions: no pose read),
+    pose (within stop_m and stop_deg by the recorded poses: ground truth of the exploration),
+    pose-across (the same, pairs of two windows only, identical views left out) or steps (1
+    step apart / 10+ steps apart) (learn/threshold.py)"""
     stop_m: float = 0.5
-    """pose labels: pairs closer than this are near (keep it evaluate's success_m)"""
+    """pairs closer than this are near (keep it evaluate's success_m)"""
     stop_deg: float = 45.0
-    """pose labels: and whose headings differ by less than this (evaluate's success_deg)"""
+    """... and whose headings differ by less than this (evaluate's success_deg)"""
     stop_rule: str = "far-rate"
     """how the stop threshold is cut from the labelled pairs: far-rate or youden
     (learn/threshold.py)"""

@@ -13,7 +13,7 @@ from typing import Any
 import torch
 
 from vaimitate.config import FitConfig, from_dict
-from vaimitate.learn.reach_stage import load_heads
+from vaimitate.learn.reach_stage import current_fit, load_heads
 from vaimitate.learn.system import VARSystem
 
 ARCHITECTURE = ("model", "fusion", "loss", "dim", "window")
@@ -42,8 +42,10 @@ def _read(path: Path) -> dict[str, Any]:
 
 
 def read_checkpoint_meta(path: Path) -> dict[str, Any]:
-    """The hyper-parameters stored in a checkpoint, or a FitError saying why it is unusable."""
-    return _read(path)["hyper_parameters"]
+    """The hyper-parameters stored in a checkpoint, or a FitError saying why it is unusable (an
+    old checkpoint's retired reach settings dropped: learn/reach_stage.py ``RETIRED``)."""
+    meta = _read(path)["hyper_parameters"]
+    return {**meta, "cfg": current_fit(meta["cfg"])} if isinstance(meta.get("cfg"), dict) else meta
 
 
 def check_resume(path: Path, cfg: FitConfig, fingerprint: str) -> None:
@@ -66,7 +68,8 @@ def check_resume(path: Path, cfg: FitConfig, fingerprint: str) -> None:
 def load_system(path: Path) -> VARSystem:
     """A trained system from a checkpoint alone (config, env, fingerprint and threshold)."""
     ckpt = _read(path)  # read once here: checked, then its reach heads
-    system = VARSystem.load_from_checkpoint(path, map_location="cpu")
+    cfg = current_fit(ckpt["hyper_parameters"]["cfg"])
+    system = VARSystem.load_from_checkpoint(path, map_location="cpu", cfg=cfg)
     system.eval()
     found = load_heads(ckpt, system.cfg.dim)
     # the reach stage's heads (None for a checkpoint without them); not part of the state_dict

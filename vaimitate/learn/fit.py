@@ -9,7 +9,9 @@ A run folder holds:
                          the reach stage's calibration on held-out segments
 
 The reach stage (learn/reach_stage.py) runs after the main fit: heads (and, by default, their
-pixel encoder) for the `nav` agent, saved in last.ckpt under the key ``reach``.
+pixel encoder) for the `nav` agent, saved in last.ckpt under the key ``reach``. Its parts train
+under Trainers of their own with the same accelerator, devices and precision, and write
+checkpoints/reach/<part>.ckpt as they go: ``--resume`` of one continues the stage from there.
 """
 
 from __future__ import annotations
@@ -22,7 +24,6 @@ from collections.abc import Iterator, Sequence
 from contextlib import contextmanager, nullcontext
 from datetime import datetime
 from pathlib import Path
-from typing import Any
 
 import lightning as L
 import torch
@@ -32,11 +33,11 @@ from lightning.pytorch.loggers import CSVLogger
 
 from vaimitate.config import FitConfig, to_dict
 from vaimitate.data.datamodule import WindowDataModule, fewest_windows
-from vaimitate.data.frames import load_catalog
-from vaimitate.learn.checkpoint import FitError, cfg_from_checkpoint, check_resume, load_system
+from vaimitate.learn.checkpoint import FitError, cfg_from_checkpoint, check_resume
 from vaimitate.learn.progress import progress_callbacks, quiet
 from vaimitate.learn.reach import check_reach_config
-from vaimitate.learn.reach_stage import fit_reach, save_heads, stage_frames
+from vaimitate.learn.reach_run import reach_stage, resume_reach
+from vaimitate.learn.reach_trainer import ReachTrainers, reach_part
 from vaimitate.learn.system import FORWARD_LOSSES, MODELS, VARSystem
 from vaimitate.models import FUSIONS
 
@@ -79,7 +80,8 @@ def fit(
 
     stage: all (the main fit, then the reach stage if ``cfg.reach.enabled``), main (the main fit
     only) or reach (only the reach stage, into the ``resume`` checkpoint: heads for a
-    checkpoint fit before the stage existed, or new ``reach.*`` settings).
+    checkpoint fit before the stage existed, or new ``reach.*`` settings). A ``resume`` of a
+    reach part's checkpoint (checkpoints/reach/) continues that stage, all or reach alike.
 
     progress: a live bar where stdout is a terminal, else one line per epoch (learn/progress.py).
     callbacks: more Lightning callbacks for the Trainer (bench/bench_fit.py's clock).
@@ -87,13 +89,26 @@ def fit(
     if stage not in STAGES:
         raise FitError(f"unknown stage '{stage}' (valid: {', '.join(STAGES)})")
     check_reach_config(cfg.reach)
+
+    def reach_trainers(run: Path) -> ReachTrainers:  # this call's devices, precision, progress
+        return ReachTrainers(
+            run, accelerator, devices, cfg.precision, cfg.log_every, progress, tuple(callbacks)
+        )
+
+    if reach_part(resume) is not None:
+        if stage == "main":
+            raise FitError(f"{resume} is a reach stage checkpoint: resume it with --stage all")
+        run = Path(resume).resolve().parents[2]  # runs/<name>/checkpoints/reach/<part>.ckpt
+        resume_reach(Path(resume), Path(data), cfg.reach, reach_trainers(run))
+        return run
     if stage == "reach":
         if resume is None:
             raise FitError("--stage reach needs --resume CKPT: the checkpoint to add heads to")
         # the checkpoint's own fit (its split and seed) with this call's reach settings
         done = dataclasses.replace(cfg_from_checkpoint(resume), reach=cfg.reach)
-        reach_stage(Path(resume), Path(data), done)
-        return Path(resume).resolve().parent.parent
+        run = Path(resume).resolve().parent.parent
+        reach_stage(Path(resume), Path(data), done, reach_trainers(run))
+        return run
     check_variants(cfg)
     if cfg.compile:
         _check_compiler(accelerator)
@@ -173,32 +188,11 @@ def fit(
         _fit_model(trainer, model, dm, resume, cfg)
     if trainer.is_global_zero:
         _summary(run, trainer, model, time.perf_counter() - start, ckpt)
-        if stage == "all" and cfg.reach.enabled and not fast_dev_run:
-            reach_stage(run / "checkpoints" / "last.ckpt", Path(data), cfg)
+    if stage == "all" and cfg.reach.enabled and not fast_dev_run:
+        trainer.strategy.barrier("summary")  # every rank trains the reach stage's parts
+        last = run / "checkpoints" / "last.ckpt"
+        reach_stage(last, Path(data), cfg, reach_trainers(run))
     return run
-
-
-def reach_stage(checkpoint: Path, data: Path, cfg: FitConfig) -> dict[str, Any]:
-    """Train the reach heads on ``checkpoint``'s features (learn/reach_stage.py), save them
-    into it, and put their calibration in the run's summary.json under ``reach``."""
-    system = load_system(checkpoint)
-    cat = load_catalog(data)
-    if system.data_fingerprint and system.data_fingerprint != cat.fingerprint:
-        raise FitError(f"checkpoint {checkpoint} was trained on another dataset than {data}")
-    frames = stage_frames(cat, Path(data) / ".cache", cfg.reach.encoder)
-    heads, report = fit_reach(system, frames, cat, cfg.reach, cfg.seed, cfg.val_fraction)
-    save_heads(checkpoint, heads, cfg.reach, report)
-    summary_path = checkpoint.resolve().parent.parent / "summary.json"
-    summary = json.loads(summary_path.read_text()) if summary_path.is_file() else {}
-    summary["reach"] = report
-    summary_path.write_text(json.dumps(summary, indent=1))
-    print(
-        f"reach stage: {report.get('seconds')} s, AUC(same place vs success region) "
-        f"{report.get('auc_near_vs_region')}, controller accuracy by gap "
-        f"{report.get('controller_acc_by_gap')}",
-        flush=True,
-    )
-    return report
 
 
 def _fewest_batches(dm: WindowDataModule, cfg: FitConfig) -> int:

@@ -5,6 +5,10 @@ epoch there) but one line when an epoch ends, after its validation::
 
     epoch 3/10  train/loss 3.084  val/loss 3.101  val/inverse_acc 0.612  ...  26.1 s
 
+The reach stage's parts have one long epoch each: there, a line every N steps::
+
+    reach encoder  step 300/6000  loss 0.912  41.3 steps/s  ETA 2 min 18 s
+
 Lightning's tips and the warnings of libraries we cannot fix are dropped by exact message, so a
 new warning still shows. pyproject.toml's pytest ``filterwarnings`` lists the same messages.
 """
@@ -17,6 +21,7 @@ import time
 import warnings
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
+from typing import Any
 
 import lightning as L
 from lightning.pytorch.callbacks import TQDMProgressBar
@@ -112,8 +117,50 @@ class EpochLine(L.Callback):
         print(line, file=sys.stdout, flush=True)  # sys.stdout now: a CliRunner swaps it
 
 
-def progress_callbacks(refresh_rate: int, tty: bool | None = None) -> list[L.Callback]:
-    """The live bar where stdout is a terminal (redrawn every refresh_rate steps), else lines."""
+def _duration(seconds: float) -> str:
+    """``7 s``, ``2 min 18 s``, ``1 h 04 min``."""
+    s = int(round(seconds))
+    if s < 60:
+        return f"{s} s"
+    if s < 3600:
+        return f"{s // 60} min {s % 60:02d} s"
+    return f"{s // 3600} h {s % 3600 // 60:02d} min"
+
+
+def step_line(name: str, step: int, steps: int, loss: float, rate: float) -> str:
+    """``reach encoder  step 300/6000  loss 0.912  41.3 steps/s  ETA 2 min 18 s``."""
+    eta = _duration((steps - step) / rate) if rate > 0 else "?"
+    return f"{name}  step {step}/{steps}  loss {loss:.3f}  {rate:.1f} steps/s  ETA {eta}"
+
+
+class StepLine(L.Callback):
+    """Prints one step_line on stdout (rank zero) every ``every`` steps and at the last one;
+    the rate counts the steps since this (re)start."""
+
+    def __init__(self, name: str, every: int) -> None:
+        self.name, self.every = name, max(1, every)
+        self.start, self.first = time.perf_counter(), 0
+
+    def on_train_start(self, trainer: L.Trainer, pl_module: L.LightningModule) -> None:
+        self.start, self.first = time.perf_counter(), trainer.global_step
+
+    def on_train_batch_end(
+        self, trainer: L.Trainer, pl_module: L.LightningModule, outputs: Any, batch: Any, i: int
+    ) -> None:
+        step, steps = trainer.global_step, trainer.max_steps
+        if not trainer.is_global_zero or (step % self.every and step != steps):
+            return
+        loss = outputs["loss"] if isinstance(outputs, dict) else outputs
+        rate = (step - self.first) / max(time.perf_counter() - self.start, 1e-9)
+        line = step_line(self.name, step, steps, float(loss), rate)
+        print(line, file=sys.stdout, flush=True)  # sys.stdout now: a CliRunner swaps it
+
+
+def progress_callbacks(
+    refresh_rate: int, tty: bool | None = None, steps: tuple[str, int] | None = None
+) -> list[L.Callback]:
+    """The live bar where stdout is a terminal (redrawn every refresh_rate steps), else lines:
+    one per epoch, or, ``steps`` = (name, N), a ``StepLine`` every N steps."""
     if sys.stdout.isatty() if tty is None else tty:
         return [TQDMProgressBar(refresh_rate=refresh_rate)]
-    return [EpochLine()]
+    return [StepLine(*steps) if steps else EpochLine()]

@@ -8,19 +8,14 @@ from pairs of them:
   0..max_gap actions apart (i before j). Negatives are pairs of two different segments (weight
   1) and pairs of one segment at least ``far_gap`` actions apart (weight ``far_weight``: a random
   walk in a small room comes back, so they are not sure negatives). A pair of two segments that
-  happen to cross is label noise we accept, as SPTM does. With ``reach.labels=odometry`` the
-  robot's own path (learn/odometry.py) says which pairs of one segment are the same place:
-  bin 0 is "within near_m and near_deg" at any gap, and pairs more than max_gap apart are far
-  (weight 1) unless they are that close. Why: the gap labels never show the heads a pair of
-  views 0.5-1 m apart side by side (the dev stops beside the goal), and call a return to the
-  same place "far" or "a few actions".
+  happen to cross is label noise we accept, as SPTM does.
 - local controller: the first movement action from frame i toward frame i + g, g in
   1..controller_gap, of one segment (a no-op first is skipped to the next recorded move).
 
-learn/reach_stage.py runs the stage (and, for ``reach.encoder=pixels``, trains the pixel
-encoder the heads then read) and saves the heads in the checkpoint under ``reach``; their
-calibration on held-out segments against recorded pose distance is returned for summary.json
-(poses label the report only, never a training pair).
+learn/reach_stage.py runs the stage (the pixel encoder for ``reach.encoder=pixels``, then the
+heads, each under a Lightning Trainer: learn/reach_fit.py) and saves the heads in the checkpoint
+under ``reach``; their calibration here (``calibration``) on held-out segments against recorded
+pose distance goes into summary.json (poses label the report only, never a training pair).
 """
 
 from __future__ import annotations
@@ -40,8 +35,6 @@ FAR = -1
 """gap label of a pair that is far (another segment, or far apart in one)"""
 ENCODERS = ("features", "pixels", "rgb")
 """reach.encoder: what the heads read (learn/reach_stage.py)"""
-LABELS = ("gaps", "odometry")
-"""reach.labels: how pairs of one segment are labelled (``reach_pairs``)"""
 DIST_BINS_M = (0.0, 0.25, 0.5, 1.0, 2.0, float("inf"))
 """calibration: true distance bins of the held-out pairs"""
 
@@ -64,15 +57,6 @@ def check_reach_config(cfg: ReachConfig) -> None:
         raise ConfigError(f"unknown reach.encoder '{cfg.encoder}' (valid: {', '.join(ENCODERS)})")
     if cfg.encoder_steps < 0 or cfg.encoder_batch < 1:
         raise ConfigError("reach.encoder_steps must be >= 0 and reach.encoder_batch >= 1")
-    if cfg.labels not in LABELS:
-        raise ConfigError(f"unknown reach.labels '{cfg.labels}' (valid: {', '.join(LABELS)})")
-    if not 0 <= cfg.beside <= 0.3:
-        raise ConfigError(f"reach.beside must be in [0, 0.3], got {cfg.beside}")
-    if cfg.near_m <= 0 or not 0 < cfg.near_deg <= 180:
-        raise ConfigError(
-            f"reach.near_m must be > 0 and reach.near_deg in (0, 180], got {cfg.near_m}, "
-            f"{cfg.near_deg}"
-        )
 
 
 class Frames:
@@ -106,65 +90,19 @@ class Frames:
 
 
 def reach_pairs(
-    frames: Frames,
-    n: int,
-    cfg: ReachConfig,
-    rng: np.random.Generator,
-    odo: np.ndarray | None = None,
+    frames: Frames, n: int, cfg: ReachConfig, rng: np.random.Generator
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """n labelled pairs: (n, 2) frames, (n,) int64 gap bin (``gap_bins``), (n,) loss weight.
-    Half are one segment's pairs 0..max_gap apart, a third other-segment negatives (bin 3), the
-    rest one segment's pairs further apart. odo: (F, 3) ``segment_odometry`` of every frame,
-    needed by ``reach.labels=odometry``."""
-    odometry = cfg.labels == "odometry"
-    if (odometry or cfg.beside > 0) and odo is None:
-        raise ValueError("reach.labels=odometry and reach.beside need the frames' odometry")
+    """n labelled pairs: (n, 2) frames, (n,) int64 gap bin (``gap_bins``), (n,) float32 loss
+    weight. Half are one segment's pairs 0..max_gap apart, a third other-segment negatives (bin
+    3), the rest one segment's pairs at least far_gap apart (bin 3, weight far_weight)."""
     pos = frames.ahead(n // 2, 0, cfg.max_gap, rng)
-    lo = cfg.max_gap + 1 if odometry else cfg.far_gap
-    far_same = frames.ahead(n - n // 2 - n // 3, lo, 4 * cfg.far_gap, rng)
-    beside = beside_pairs(frames, odo, int(round(cfg.beside * n)), cfg, rng)
-    across = frames.across(n - len(pos) - len(far_same) - len(beside), rng)
-    pairs = np.concatenate([pos, far_same, across, beside])
-    gap = np.r_[pos[:, 1] - pos[:, 0], np.full(len(far_same) + len(across) + len(beside), FAR)]
+    far_same = frames.ahead(n - n // 2 - n // 3, cfg.far_gap, 4 * cfg.far_gap, rng)
+    across = frames.across(n - len(pos) - len(far_same), rng)
+    pairs = np.concatenate([pos, far_same, across])
+    gap = np.r_[pos[:, 1] - pos[:, 0], np.full(len(far_same) + len(across), FAR)]
     bins = gap_bins(torch.from_numpy(gap), cfg.near, cfg.reach, cfg.max_gap).numpy()
-    same_w = 1.0 if odometry else cfg.far_weight  # odometry: a return is seen, not guessed
-    weight = np.r_[
-        np.ones(len(pos)), np.full(len(far_same), same_w), np.ones(len(across) + len(beside))
-    ]
-    if odometry:
-        one = len(pos) + len(far_same)  # the pairs of one segment
-        m, deg = relative(odo, pairs[:one])
-        near = (m <= cfg.near_m + 1e-6) & (deg <= cfg.near_deg + 1e-6)  # 2 turns are 30.0°
-        bins[:one] = np.where(near, 0, np.maximum(bins[:one], 1))
+    weight = np.r_[np.ones(len(pos)), np.full(len(far_same), cfg.far_weight), np.ones(len(across))]
     return pairs, bins, weight.astype(np.float32)
-
-
-BESIDE_M = (0.5, 1.5)
-"""reach.beside: the odometric distance of a "beside" negative (0.5 m: the success region)"""
-BESIDE_DEG = 45.0
-"""... and its largest heading difference (the region's): views that look alike"""
-
-
-def beside_pairs(
-    frames: Frames, odo: np.ndarray | None, k: int, cfg: ReachConfig, rng: np.random.Generator
-) -> np.ndarray:
-    """(<= k, 2) pairs of one segment more than max_gap and less than far_gap actions apart
-    that odometry puts 0.5-1.5 m apart with headings within 45°: views beside each other,
-    which the gap labels never show (no pair a few actions apart is side by side) and where
-    the nav stack stops early (README, round 5). Labelled far at weight 1: odometry says they
-    are not the same place."""
-    if k == 0 or odo is None:
-        return np.zeros((0, 2), np.int64)
-    out, found = [], 0
-    for _ in range(8):  # about one in ten candidates is beside (rejection)
-        cand = frames.ahead(16 * k, cfg.max_gap + 1, cfg.far_gap - 1, rng)
-        m, deg = relative(odo, cand)
-        hit = cand[(m >= BESIDE_M[0]) & (m <= BESIDE_M[1]) & (deg <= BESIDE_DEG)]
-        out.append(hit)
-        found += len(hit)
-        if found >= k:
-            break
-    return np.concatenate(out)[:k]
 
 
 def controller_pairs(
@@ -180,38 +118,6 @@ def controller_pairs(
         label[fill] = a[fill]
     keep = label >= 0
     return pairs[keep], label[keep]
-
-
-def train_heads(
-    u: torch.Tensor,
-    cat: Catalog,
-    spans: np.ndarray,
-    cfg: ReachConfig,
-    seed: int,
-    odo: np.ndarray | None = None,
-) -> PairHeads:
-    """u: (F, D) unit features of every frame; spans: the training segments; odo: (F, 3) the
-    frames' odometry (``reach.labels=odometry``) -> trained heads."""
-    rng = np.random.default_rng([seed, 0x2EAC])
-    frames = Frames(spans, len(u))
-    with torch.random.fork_rng(devices=[]):
-        torch.manual_seed(seed)
-        heads = PairHeads(u.shape[1], cfg.hidden)
-    opt = torch.optim.Adam(heads.parameters(), lr=cfg.lr)
-    n = cfg.batch_size
-    for _ in range(cfg.steps):
-        pairs, bins, weight = reach_pairs(frames, n, cfg, rng, odo)
-        logits = heads.reach(u[pairs[:, 0]], u[pairs[:, 1]])  # (n, 4)
-        w = torch.from_numpy(weight)
-        loss = F.cross_entropy(logits, torch.from_numpy(bins), reduction="none")
-        loss = (loss * w).sum() / w.sum()
-        cpairs, label = controller_pairs(frames, cat.action, n, cfg, rng)
-        clogits = heads.controller(u[cpairs[:, 0]], u[cpairs[:, 1]])
-        loss = loss + F.cross_entropy(clogits, torch.from_numpy(label))
-        opt.zero_grad(set_to_none=True)
-        loss.backward()
-        opt.step()
-    return heads.eval()
 
 
 def _auc(score: np.ndarray, positive: np.ndarray) -> float | None:

@@ -12,70 +12,117 @@ their place in the checkpoint.
   (scripts/probes/train_pixel_head.py, scripts/probes/comparators.py). Fine-tuning φ itself
   reached only 0.89 and 0.78: the dynamics-trained weights are a poor start for places.
 
-Then both heads (learn/reach.py ``train_heads``) are trained on the chosen features, frozen, and
-calibrated on the held-out segments.
+Then both heads are trained on the chosen features, frozen, and calibrated on the held-out
+segments. The encoder and the heads each train under a Lightning Trainer (learn/reach_fit.py,
+learn/reach_trainer.py); a resume of either part's checkpoint continues the stage there.
 """
 
 from __future__ import annotations
 
 import time
+from functools import partial
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 import torch
 import torch.nn.functional as F
 
-from vaimitate.config import ConfigError, ReachConfig, from_dict, to_dict
+from vaimitate.config import ConfigError, FitConfig, ReachConfig, from_dict, to_dict
 from vaimitate.data.datamodule import segment_spans, split_segments
 from vaimitate.data.frames import Catalog, MemoryFrames, rgb_frames
-from vaimitate.learn.odometry import catalog_odometry
-from vaimitate.learn.reach import (
-    Frames,
-    calibration,
-    check_reach_config,
-    reach_pairs,
-    train_heads,
-    unit_features,
+from vaimitate.learn.reach import Frames, calibration, check_reach_config, unit_features
+from vaimitate.learn.reach_batches import (
+    ENCODER_TAG,
+    HEADS_TAG,
+    PairData,
+    draw_feature_pairs,
+    draw_frame_pairs,
 )
-from vaimitate.models.reach import PIXEL_ENCODERS, PairHeads, PixelEncoder, ReachHead
+from vaimitate.learn.reach_fit import EncoderFit, HeadsFit
+from vaimitate.learn.reach_trainer import ReachTrainers, reach_part
+from vaimitate.models.reach import PIXEL_ENCODERS, PairHeads, PixelEncoder
 
 RGB_SHAPE = (84, 84, 3)
 """the frames ``reach.encoder=rgb`` reads: the default camera's (config.CameraConfig)"""
+RETIRED = ("labels", "near_m", "near_deg", "beside")
+"""reach settings of old checkpoints that no longer exist (their variants lost): dropped when a
+checkpoint is read, refused anywhere else"""
+
+
+class Reached(NamedTuple):
+    """What the stage gives back."""
+
+    heads: PairHeads
+    """the trained heads (with their pixel encoder, if any), in eval mode on the CPU"""
+    report: dict[str, Any]
+    """the summary's ``reach`` dict"""
+    global_zero: bool
+    """whether this process is rank zero (the one that saves)"""
+
+
+def current_reach(reach: dict[str, Any]) -> dict[str, Any]:
+    """A stored reach config's dict without the ``RETIRED`` settings."""
+    return {k: v for k, v in reach.items() if k not in RETIRED}
+
+
+def current_fit(cfg: dict[str, Any]) -> dict[str, Any]:
+    """A stored FitConfig dict without the ``RETIRED`` reach settings (an old checkpoint's)."""
+    if not isinstance(cfg.get("reach"), dict):
+        return cfg
+    return {**cfg, "reach": current_reach(cfg["reach"])}
 
 
 def train_encoder(
     frames: np.ndarray,
     spans: np.ndarray,
-    cfg: ReachConfig,
-    seed: int,
+    cfg: FitConfig,
     dim: int,
-    odo: np.ndarray | None = None,
-) -> tuple[PixelEncoder, list[float]]:
+    trainers: ReachTrainers,
+    resume: Path | None = None,
+    data_fingerprint: str = "",
+) -> EncoderFit:
     """frames: (F, 42, 42) uint8 (or, ``reach.encoder=rgb``, (F, 84, 84, 3)); spans: the
-    training segments; odo: (F, 3) the frames' odometry (``reach.labels=odometry``) -> (the
-    trained encoder, its loss at every step)."""
-    rng = np.random.default_rng([seed, 0x91C])
-    pool = Frames(spans, len(frames))
-    with torch.random.fork_rng(devices=[]):
-        torch.manual_seed(seed)
-        encoder = PixelEncoder(dim, rgb=cfg.encoder == "rgb")
-        head = ReachHead(dim, cfg.hidden)
-    opt = torch.optim.Adam([*encoder.parameters(), *head.parameters()], lr=cfg.encoder_lr)
-    losses = []
-    for _ in range(cfg.encoder_steps):
-        pairs, bins, weight = reach_pairs(pool, cfg.encoder_batch, cfg, rng, odo)
-        both = torch.from_numpy(frames[pairs.reshape(-1)])  # (2n, 42, 42): one pass for both
-        e = F.normalize(encoder(both), dim=-1).view(len(pairs), 2, -1)
-        w = torch.from_numpy(weight)
-        logits = head(e[:, 0], e[:, 1])
-        loss = F.cross_entropy(logits, torch.from_numpy(bins), reduction="none")
-        loss = (loss * w).sum() / w.sum()
-        opt.zero_grad(set_to_none=True)
-        loss.backward()
-        opt.step()
-        losses.append(loss.item())
-    return encoder.eval(), losses
+    training segments -> the trained part (``.encoder``, ``.loss_report()``), on the CPU."""
+    module = EncoderFit(cfg, dim, data_fingerprint)
+    steps = cfg.reach.encoder_steps
+    if steps:
+        draw = partial(draw_frame_pairs, frames, Frames(spans, len(frames)), cfg.reach)
+        data = PairData(draw, steps, cfg.seed, ENCODER_TAG)
+        trainers.fit(module, data, "encoder", steps, resume)
+    return module.cpu().eval()
+
+
+def train_heads(
+    u: torch.Tensor,
+    action: np.ndarray,
+    spans: np.ndarray,
+    cfg: FitConfig,
+    trainers: ReachTrainers,
+    encoder: PixelEncoder | None = None,
+    resume: Path | None = None,
+    data_fingerprint: str = "",
+    encoder_loss: list[float] | None = None,
+) -> tuple[HeadsFit, bool]:
+    """u: (F, D) unit features of every frame; action: (F,) recorded actions; spans: the
+    training segments; encoder: the pixel encoder u came from -> (the trained part, on the CPU,
+    with ``.heads``; whether this process is rank zero)."""
+    module = HeadsFit(cfg, u.shape[1], data_fingerprint, encoder_loss)
+    if encoder is not None:
+        module.heads.encoder.load_state_dict(encoder.state_dict())
+    draw = partial(draw_feature_pairs, u, action, Frames(spans, len(u)), cfg.reach)
+    data = PairData(draw, cfg.reach.steps, cfg.seed, HEADS_TAG)
+    trainer = trainers.fit(module, data, "heads", cfg.reach.steps, resume)
+    return module.cpu().eval(), trainer.is_global_zero
+
+
+def encoder_of(heads_ckpt: Path, cfg: FitConfig, dim: int) -> PixelEncoder:
+    """The pixel encoder a heads part's checkpoint carries."""
+    state = torch.load(heads_ckpt, map_location="cpu", weights_only=False)["state_dict"]
+    prefix = "heads.encoder."
+    encoder = PixelEncoder(dim, rgb=cfg.reach.encoder == "rgb")
+    encoder.load_state_dict({k[len(prefix) :]: v for k, v in state.items() if k.startswith(prefix)})
+    return encoder.eval()
 
 
 @torch.no_grad()
@@ -122,38 +169,41 @@ def fit_reach(
     system: torch.nn.Module,
     frames: np.ndarray,
     cat: Catalog,
-    cfg: ReachConfig,
-    seed: int,
-    val_fraction: float,
-) -> tuple[PairHeads, dict[str, Any]]:
-    """frames: (F, 42, 42) uint8, all of ``cat``'s. Encode every frame (training the pixel
-    encoder first for ``encoder=pixels``), train both heads on the fit's training segments
-    (the same seeded split) and calibrate them on its validation segments -> (heads, the
-    summary's ``reach`` dict)."""
-    check_reach_config(cfg)
-    start = time.perf_counter()
+    cfg: FitConfig,
+    trainers: ReachTrainers,
+    resume: Path | None = None,
+) -> Reached:
+    """frames: (F, 42, 42) uint8, all of ``cat``'s (or (F, 84, 84, 3), reach.encoder=rgb).
+    Encode every frame (training the pixel encoder first for ``encoder=pixels``), train both
+    heads on the fit's training segments (the same seeded split) and calibrate them on its
+    validation segments. resume: a part's checkpoint (learn/reach_trainer.py) to go on from."""
+    rc, start = cfg.reach, time.perf_counter()
+    check_reach_config(rc)
     spans = segment_spans(cat)
-    train, val = split_segments(len(spans), val_fraction, seed)
-    encoder, losses = None, []
-    odo = catalog_odometry(cat) if cfg.labels == "odometry" or cfg.beside > 0 else None
-    if cfg.encoder in PIXEL_ENCODERS:
-        dim = int(system.cfg.dim)
-        encoder, losses = train_encoder(frames, spans[train], cfg, seed, dim, odo)
-        u = torch.from_numpy(embed(encoder, frames))  # (F, D)
-    else:
-        u = torch.from_numpy(unit_features(system, frames))
-    heads = train_heads(u, cat, spans[train], cfg, seed, odo)
-    heads.encoder = encoder
-    report = calibration(heads, u, cat, spans[val], cfg, seed) if len(val) else {}
-    report["encoder"], report["labels"] = cfg.encoder, cfg.labels
-    if losses:  # the encoder's loss, mean of its first and last tenth of steps
-        tenth = max(1, len(losses) // 10)
-        report["encoder_loss"] = [
-            round(float(np.mean(losses[:tenth])), 4),
-            round(float(np.mean(losses[-tenth:])), 4),
+    train, val = split_segments(len(spans), cfg.val_fraction, cfg.seed)
+    part, dim, fp = reach_part(resume), int(system.cfg.dim), cat.fingerprint
+    encoder, loss = None, None
+    if rc.encoder in PIXEL_ENCODERS and part == "heads":
+        encoder = encoder_of(resume, cfg, dim)
+        loss = torch.load(resume, map_location="cpu", weights_only=False)["hyper_parameters"][
+            "encoder_loss"
         ]
+    elif rc.encoder in PIXEL_ENCODERS:
+        at = resume if part == "encoder" else None
+        fitted = train_encoder(frames, spans[train], cfg, dim, trainers, at, fp)
+        encoder, loss = fitted.encoder, fitted.loss_report() if rc.encoder_steps else None
+    u = torch.from_numpy(
+        embed(encoder, frames) if encoder is not None else unit_features(system, frames)
+    )
+    at = resume if part == "heads" else None
+    fitted, zero = train_heads(u, cat.action, spans[train], cfg, trainers, encoder, at, fp, loss)
+    heads = fitted.heads
+    report = calibration(heads, u, cat, spans[val], rc, cfg.seed) if len(val) and zero else {}
+    report["encoder"] = rc.encoder
+    if loss:  # the encoder's loss, mean of its first and last tenth of steps
+        report["encoder_loss"] = loss
     report["seconds"] = round(time.perf_counter() - start, 1)
-    return heads, report
+    return Reached(heads, report, zero)
 
 
 def save_heads(ckpt_path: Path, heads: PairHeads, cfg: ReachConfig, report: dict) -> None:
@@ -171,7 +221,7 @@ def load_heads(ckpt: dict[str, Any], dim: int) -> tuple[PairHeads, ReachConfig] 
     if not blob:
         return None
     # heads saved before reach.encoder existed read φ (the key's default is pixels now)
-    cfg = from_dict(ReachConfig, {"encoder": "features", **blob["cfg"]})
+    cfg = from_dict(ReachConfig, {"encoder": "features", **current_reach(blob["cfg"])})
     heads = PairHeads(dim, cfg.hidden, encoder=cfg.encoder)
     heads.load_state_dict(blob["state_dict"])
     return heads.eval(), cfg
