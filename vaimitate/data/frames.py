@@ -20,6 +20,7 @@ import numpy as np
 
 from vaimitate.data.validate import require_sound
 from vaimitate.sim.camera import MODEL_SIZE, to_model_view
+from vaimitate.truth import guard
 
 FRAME_BYTES = MODEL_SIZE * MODEL_SIZE
 
@@ -35,11 +36,18 @@ class Catalog:
     """(F,) int64"""
     segment: np.ndarray
     """(F,) int64 globally unique segment id"""
-    pose: np.ndarray
-    """(F, 3) float32"""
+    recorded_pose: np.ndarray
+    """(F, 3) float32, the recorded poses: read them through ``pose`` (guarded)"""
     env: dict
     fingerprint: str
     """sha256 of the shards' identity and verified checksums: same fingerprint, same bytes"""
+
+    @property
+    def pose(self) -> np.ndarray:
+        """(F, 3) float32 the frames' recorded poses: ground truth of the exploration, for
+        fit's diagnostics and the evaluator; refused while an agent acts (vaimitate/truth.py)."""
+        guard("the exploration's recorded poses")
+        return self.recorded_pose
 
 
 def load_catalog(folder: Path) -> Catalog:
@@ -63,7 +71,7 @@ def load_catalog(folder: Path) -> Catalog:
         offsets=np.asarray(offsets),
         action=np.concatenate(actions),
         segment=np.concatenate(segments),
-        pose=np.concatenate(poses),
+        recorded_pose=np.concatenate(poses),
         env=first.env,
         fingerprint=h.hexdigest(),
     )

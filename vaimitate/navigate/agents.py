@@ -143,7 +143,10 @@ class LearnedAgent:
 
 
 class OracleAgent:
-    """Privileged: plans the shortest path from its true pose and stops at its end (tests)."""
+    """Privileged: plans the shortest path from its true pose and stops at its end (tests). It
+    reads ground truth by design, so the trial loop does not seal it (vaimitate/truth.py)."""
+
+    privileged = True
 
     def __init__(self, world: World, region: Region, max_steps: int = 200):
         self.name, self.world, self.region, self.max_steps = "Oracle", world, region, max_steps

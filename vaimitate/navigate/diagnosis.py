@@ -2,8 +2,9 @@
 
 Agents expose what they did and the evaluator explains it. A graph agent (the `nav` agent)
 keeps ``trace``, one ``TraceEntry`` (navigate/nav/agent.py: its declared schema) per ``act``
-call, in graph indices, and its ``memory`` keeps ``pairs`` (the loop closures) and ``source`` (the dataset
-folder). ``graph_truths`` loads that dataset's recorded poses (``catalog.pose``) once per folder.
+call, in graph indices, and its ``memory`` keeps ``pairs`` (the loop closures) and ``source``
+(the dataset folder). ``graph_truths`` loads that dataset's recorded poses (``catalog.pose``)
+once per folder.
 
 ``diagnose`` gives every trial a dict; any agent gets ``cause``, ``reached_without_stopping``,
 ``entered_at`` (first trajectory index in the success region, or None), ``closest_m`` and

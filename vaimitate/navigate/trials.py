@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
+from contextlib import AbstractContextManager, nullcontext
 from dataclasses import asdict, dataclass, field
 
 import numpy as np
@@ -20,6 +21,7 @@ from vaimitate.navigate.episodes import Episode
 from vaimitate.sim.camera import to_model_view
 from vaimitate.sim.robot import wrap
 from vaimitate.sim.world import World
+from vaimitate.truth import sealed
 
 CAUSES = (
     "success",
@@ -113,6 +115,14 @@ def _model_view(rgb: np.ndarray) -> np.ndarray:
     return to_model_view(rgb[None])[0]
 
 
+def _fence(agent: Agent) -> Callable[[], AbstractContextManager]:
+    """What the agent's calls run inside: sealed from ground truth (vaimitate/truth.py), unless
+    the agent is a test's privileged oracle (``privileged = True``)."""
+    if getattr(agent, "privileged", False):
+        return nullcontext
+    return lambda: sealed(agent.name)
+
+
 def run_trial(
     world: World,
     agent: Agent,
@@ -132,7 +142,9 @@ def run_trial(
     view = (lambda rgb: rgb) if getattr(agent, "reads_rgb", False) else _model_view
     goal_view = view(world.camera.render(*ep.goal))
     world.robot.set_pose(*start)
-    agent.reset(goal_view, rng)
+    fence = _fence(agent)
+    with fence():
+        agent.reset(goal_view, rng)
     traj = [list(world.pose)]
     region = ep.region(cfg)
     reached = region.contains(*world.pose)
@@ -141,7 +153,8 @@ def run_trial(
         rgb = world.render()
         if frames is not None:
             frames.append(rgb)
-        a = agent.act(view(rgb))
+        with fence():
+            a = agent.act(view(rgb))
         if a == STOP:
             stopped = True
             break
@@ -149,7 +162,8 @@ def run_trial(
         hit = bool(world.step(a))
         collisions += int(hit)
         if hit and hasattr(agent, "bumped"):
-            agent.bumped()  # a bumper signal, as the explorer had; never a pose
+            with fence():
+                agent.bumped()  # a bumper signal, as the explorer had; never a pose
         steps += 1
         path_m += math.hypot(world.pose[0] - before[0], world.pose[1] - before[1])
         traj.append(list(world.pose))

@@ -7,6 +7,8 @@ from pathlib import Path
 
 import pybullet as p
 
+from vaimitate.truth import guard
+
 URDF = Path(__file__).resolve().parents[1] / "assets" / "turtlebot2.urdf"
 WHEEL_RADIUS = 0.035
 WHEEL_SEPARATION = 0.23
@@ -44,15 +46,21 @@ class Robot:
             p.changeDynamics(self.id, -1, lateralFriction=0.0, physicsClientId=client)
             for joint in (0, 1):
                 p.changeDynamics(self.id, joint, lateralFriction=1.0, physicsClientId=client)
-        self.pose = (0.0, 0.0, 0.0)
+        self._pose = (0.0, 0.0, 0.0)
 
     # --- pose and contacts -------------------------------------------------------------------
+    @property
+    def pose(self) -> tuple[float, float, float]:
+        """(x, y, yaw): ground truth, refused while an agent acts (vaimitate/truth.py)."""
+        guard("the robot's pose")
+        return self._pose
+
     def set_pose(self, x: float, y: float, yaw: float) -> None:
         """Place the robot exactly (no collision check)."""
         quat = p.getQuaternionFromEuler([0, 0, yaw])
         p.resetBasePositionAndOrientation(self.id, [x, y, 0.0], quat, physicsClientId=self.client)
         p.resetBaseVelocity(self.id, [0, 0, 0], [0, 0, 0], physicsClientId=self.client)
-        self.pose = (float(x), float(y), float(wrap(yaw)))
+        self._pose = (float(x), float(y), float(wrap(yaw)))
 
     def _contacts(self, detect: bool = True) -> list[tuple]:
         """pybullet's contact points with anything but the floor ([2] the other body, [8] the
@@ -68,7 +76,7 @@ class Robot:
 
     def try_pose(self, x: float, y: float, yaw: float) -> bool:
         """Move to a pose if it is free; otherwise stay. Returns True when blocked."""
-        old = self.pose
+        old = self._pose
         self.set_pose(x, y, yaw)
         if self.in_collision():
             self.set_pose(*old)
@@ -82,7 +90,7 @@ class Robot:
         Returns True if the move was blocked (the robot is left where it was).
         """
         if self.motion == "kinematic":
-            x, y, yaw = self.pose
+            x, y, yaw = self._pose
             return self.try_pose(
                 x + forward_m * math.cos(yaw), y + forward_m * math.sin(yaw), yaw + turn_rad
             )
@@ -90,7 +98,7 @@ class Robot:
 
     def _drive(self, forward_m: float, turn_rad: float) -> bool:
         """Dynamic mode: wheel velocity control until the nominal distance or angle is covered."""
-        start = self.pose
+        start = self._pose
         # a hit is a touch (distance <= 0, as in_collision), not a point within pybullet's
         # contact margin (up to ~1 cm apart), and not a body already that near at the start:
         # counting those left the robot stuck beside a box, every move and turn "blocked"

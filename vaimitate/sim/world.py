@@ -13,8 +13,9 @@ from vaimitate.config import ACTION_NAMES, EnvConfig, from_dict, to_dict
 from vaimitate.sim import quiet_c_output
 from vaimitate.sim.camera import Camera
 from vaimitate.sim.robot import RADIUS, Robot
-from vaimitate.sim.room import build_room, load_layout
+from vaimitate.sim.room import Room, build_room, load_layout
 from vaimitate.sim.textures import RENDER_VERSION
+from vaimitate.truth import guard
 
 
 class World:
@@ -28,9 +29,9 @@ class World:
         with quiet_c_output():  # pybullet prints its banner again on connect
             self.client = p.connect(p.DIRECT)
         try:
-            self.room = build_room(self.client, env.room, layout)
+            self._room = build_room(self.client, env.room, layout)
             p.setGravity(0, 0, -9.81, physicsClientId=self.client)  # used in dynamic mode only
-            self.robot = Robot(self.client, self.room.floor_id, env.motion)
+            self.robot = Robot(self.client, self._room.floor_id, env.motion)
             self.camera = Camera(self.client, env.camera)
         except Exception:
             p.disconnect(self.client)
@@ -54,7 +55,14 @@ class World:
 
     @property
     def pose(self) -> tuple[float, float, float]:
+        """The robot's (x, y, yaw): ground truth, refused while an agent acts."""
         return self.robot.pose
+
+    @property
+    def room(self) -> Room:
+        """The room and its layout: ground truth, refused while an agent acts."""
+        guard("the room's layout")
+        return self._room
 
     def step(self, action: int) -> bool:
         """Apply one of the four actions; True if it was blocked (the robot did not move)."""
@@ -65,14 +73,14 @@ class World:
 
     def render(self) -> np.ndarray:
         """The first-person RGB frame (H, W, 3) uint8 from the current pose."""
-        return self.camera.render(*self.robot.pose)
+        return self.camera.render(*self.robot._pose)
 
     def is_free(self, x: float, y: float, yaw: float = 0.0) -> bool:
         """Whether the robot fits at (x, y) (the robot is left where it was)."""
-        hx, hy = self.room.half
+        hx, hy = self._room.half
         if abs(x) > hx - RADIUS or abs(y) > hy - RADIUS:
             return False
-        old = self.robot.pose
+        old = self.robot._pose
         self.robot.set_pose(x, y, yaw)
         free = not self.robot.in_collision()
         self.robot.set_pose(*old)
@@ -82,7 +90,7 @@ class World:
         self, rng: np.random.Generator, tries: int = 1000
     ) -> tuple[float, float, float]:
         """A uniformly drawn collision-free pose."""
-        hx, hy = self.room.half
+        hx, hy = self._room.half
         for _ in range(tries):
             x = rng.uniform(-hx + RADIUS, hx - RADIUS)
             y = rng.uniform(-hy + RADIUS, hy - RADIUS)

@@ -34,6 +34,7 @@ from vaimitate.navigate.nav.cache import Cache, key
 from vaimitate.navigate.nav.closures import CLOSURES, closures
 from vaimitate.navigate.nav.scores import SCORES, HeadScore
 from vaimitate.navigate.nav.topo import TopoMemory
+from vaimitate.truth import sealed
 
 EXECUTE = ("map", "macro", "replay")
 """nav.execute"""
@@ -182,7 +183,14 @@ def view_embedding(system: VARSystem) -> Callable[[np.ndarray], np.ndarray]:
 
 
 def make_nav_agent(system: VARSystem, checkpoint: Path, cfg: NavConfig) -> NavAgent:
-    """The agent for one checkpoint: its heads, its dataset's graph and map (built or cached)."""
+    """The agent for one checkpoint: its heads, its dataset's graph and map (built or cached).
+    The build is sealed from ground truth (vaimitate/truth.py): it reads the exploration's
+    frames, actions and segments, never its recorded poses."""
+    with sealed("nav (its build)"):
+        return _make(system, checkpoint, cfg)
+
+
+def _make(system: VARSystem, checkpoint: Path, cfg: NavConfig) -> NavAgent:
     check_nav_config(cfg)
     heads = getattr(system, "reach_heads", None)
     if heads is None:
