@@ -47,6 +47,8 @@ def main() -> None:
         rows: dict[bool, list[tuple[float, float]]] = {True: [], False: []}
         axes: dict[bool, list[tuple[float, ...]]] = {True: [], False: []}
         for t in json.loads((run / "trials.json").read_text()):
+            if not t["diagnosis"].get("goal_nodes"):
+                continue  # another agent's trial: only the nav agent attaches goal nodes
             nodes = [g["node"] for g in t["diagnosis"]["goal_nodes"]]
             goal = truth[nodes[0]] if args.control else goals[t["episode"]]
             r, me, mt = fits[part[nodes[0]]]
