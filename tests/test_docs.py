@@ -69,7 +69,8 @@ def test_every_setting_the_product_docs_name_exists() -> None:
 
     named = re.compile(r"--set[ =]+([a-z_][a-z_.]*)=|PART=\w+|\b(nav\.[a-z_.]*[a-z_])=")
     classes = (C.FitConfig, C.EvalConfig, C.CollectConfig)
-    files = ["README.md", "docs/results.md", "docs/design.md", "scripts/nav_study"]
+    files = ["README.md", "docs/results.md", "docs/design.md"]
+    files += ["scripts/nav_study", "scripts/quickstart", "scripts/reproduce"]
     for name in files:
         for m in named.finditer((ROOT / name).read_text()):
             key = m.group(1) or m.group(2)
