@@ -1,4 +1,4 @@
-# ZSI exploration (DESIGN §2); values override CollectConfig's defaults.
+# ZSI exploration (docs/design.md, "Exploration data"); values override CollectConfig's defaults.
 noop_prob: 0.05
 repeat_max: 5
 noop_repeat_max: 2

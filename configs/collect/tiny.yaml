@@ -1,3 +1,3 @@
-# A few seconds of exploration for tests and the quick-start.
+# A few seconds of exploration: small datasets by hand (the tests use a smaller one of their own).
 steps: 600
 shard_size: 200

@@ -1,4 +1,4 @@
-# The paper's protocol (DESIGN §6): 5 trials per spawn point, 150 steps, 0.5 m / 45 degrees.
+# The paper's protocol (docs/design.md, "The stop threshold and Table IV"): 5 trials per spawn point, 150 steps, 0.5 m / 45 degrees.
 episodes: default
 trials: 5
 max_steps: 150

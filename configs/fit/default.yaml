@@ -1,4 +1,4 @@
-# The paper's settings (DESIGN §5): Ours-C-N. Values here override the FitConfig defaults.
+# The paper's settings (docs/design.md, "The objective"): Ours-C-N. Values here override the FitConfig defaults.
 model: ours
 fusion: concat
 loss: ntuple

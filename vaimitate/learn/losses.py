@@ -4,7 +4,7 @@ Shapes: N is any number of samples (the system passes B*T transitions), D the fe
 Every function returns a scalar: the mean over N of a per-sample loss. The weights that join the
 terms (β, η, γ_T, γ_N, action_weight) live in ``vaimitate.learn.system``.
 
-Distances are ‖a − b‖² divided by D (a per-feature mean), not summed over D as DESIGN §5 first
+Distances are ‖a − b‖² divided by D (a per-feature mean), not summed over D as the first design
 said. Summed, L_FR at initialisation is ~1500 for D = 256 against L_I ≈ 1.2, so even β = 0.1 lets
 the forward term shrink φ towards a constant and the inverse model never leaves the class prior
 (measured: 0.35 inverse accuracy after 1,500 steps for ours and ZSI). Per-feature, Ours-C-N

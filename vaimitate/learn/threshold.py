@@ -1,4 +1,4 @@
-"""The stop threshold (DESIGN §6): when is φ(current) close enough to φ(goal) to stop?
+"""The stop threshold: when is φ(current) close enough to φ(goal) to stop? (docs/design.md)
 
 The agent stops when ``unit_distance(φ(current), φ(goal)) < threshold``. The threshold is fitted
 on validation frame pairs labelled "near" (the agent should stop) or "far" (it should not).

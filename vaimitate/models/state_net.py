@@ -8,7 +8,8 @@ enters after conv2, so the network splits into
 
 The trunk is computed once per frame and the head is run for every action needed: the four
 one-hot predictions, the no-op encoding φ(s) = f(s, no-op) (eq. 4) and the policy's soft action
-for the consistency loss. Recomputing the trunk per action cost 2.3x (DESIGN §7).
+for the consistency loss. Recomputing the trunk per action cost 2.3x (docs/design.md, training
+cost).
 
 Every conv is 3x3, stride 2, pad 1 with an ELU: 42 -> 21 -> 11 -> 6 -> 3, so FC1 sees
 32 * 3 * 3 = 288 (Table I prints stride 1, which cannot give 288).
