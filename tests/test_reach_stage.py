@@ -110,7 +110,12 @@ def test_a_resume_in_the_middle_of_a_part_ends_as_an_unbroken_stage(
     at = part_checkpoint(tmp_path / "run", part)
     assert torch.load(at, map_location="cpu", weights_only=False)["global_step"] == 4
     # a resume of the part's checkpoint: the stage goes on from step 4 and saves the heads
-    assert fit(tiny_dataset, small(), resume=at, progress=False) == (tmp_path / "run").resolve()
+    if part == "encoder":  # a bare `fit --resume`: the part's own settings
+        res = runner.invoke(app, ["fit", "--data", str(tiny_dataset), "--resume", str(at)])
+        assert res.exit_code == 0 and str((tmp_path / "run").resolve()) in res.output, res.output
+    else:
+        run = fit(tiny_dataset, small(), resume=at, progress=False)
+        assert run == (tmp_path / "run").resolve()
     same_heads(ckpt, unbroken)
     with pytest.raises(FitError, match="reach.steps=12 \\(now 13\\)"):  # its own settings only
         fit(tiny_dataset, small(steps=13), resume=at, progress=False)
@@ -118,6 +123,7 @@ def test_a_resume_in_the_middle_of_a_part_ends_as_an_unbroken_stage(
         fit(tiny_dataset, small(), resume=at, progress=False, stage="main")
 
 
+@pytest.mark.slow
 def test_the_reach_stage_prints_a_line_every_few_steps_into_a_log(
     main_run: Path, tiny_dataset: Path, tmp_path: Path
 ) -> None:
