@@ -101,7 +101,12 @@ def test_the_same_seed_gives_the_same_heads(
 
 @pytest.mark.parametrize("part", ["encoder", "heads"])
 def test_a_resume_in_the_middle_of_a_part_ends_as_an_unbroken_stage(
-    main_run: Path, unbroken: Path, tiny_dataset: Path, tmp_path: Path, part: str
+    main_run: Path,
+    unbroken: Path,
+    tiny_dataset: Path,
+    tmp_path: Path,
+    part: str,
+    capsys: pytest.CaptureFixture[str],
 ) -> None:
     ckpt = copy_run(main_run, tmp_path / "run")
     with pytest.raises(Interrupted):  # at step 5: the part's last checkpoint is step 4's
@@ -109,6 +114,8 @@ def test_a_resume_in_the_middle_of_a_part_ends_as_an_unbroken_stage(
     assert "reach" not in torch.load(ckpt, map_location="cpu", weights_only=False)
     at = part_checkpoint(tmp_path / "run", part)
     assert torch.load(at, map_location="cpu", weights_only=False)["global_step"] == 4
+    said = f"reach {part} stopped at step 5: `vaimitate fit --resume {at}` goes on from step 4"
+    assert said in capsys.readouterr().err
     # a resume of the part's checkpoint: the stage goes on from step 4 and saves the heads
     if part == "encoder":  # a bare `fit --resume`: the part's own settings
         res = runner.invoke(app, ["fit", "--data", str(tiny_dataset), "--resume", str(at)])

@@ -11,6 +11,7 @@ and at its end; `fit --resume` of it continues the stage from there (learn/reach
 from __future__ import annotations
 
 import math
+import sys
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -51,10 +52,11 @@ def reach_part(path: Path | None) -> str | None:
 
 class PartCheckpoint(L.Callback):
     """Writes the part's checkpoint every ``every`` steps and at its last step, atomically (a
-    write cut short leaves the previous checkpoint whole)."""
+    write cut short leaves the previous checkpoint whole); if the part stops on an error or a
+    Ctrl-C, says which checkpoint resumes it."""
 
     def __init__(self, path: Path, every: int) -> None:
-        self.path, self.every = Path(path), max(1, every)
+        self.path, self.every, self.saved = Path(path), max(1, every), 0
 
     def on_train_batch_end(
         self, trainer: L.Trainer, pl_module: L.LightningModule, outputs: Any, batch: Any, i: int
@@ -67,6 +69,18 @@ class PartCheckpoint(L.Callback):
         if trainer.is_global_zero:
             tmp.replace(self.path)
         trainer.strategy.barrier("reach checkpoint")
+        self.saved = step
+
+    def on_exception(
+        self, trainer: L.Trainer, pl_module: L.LightningModule, exception: BaseException
+    ) -> None:
+        if trainer.is_global_zero and self.saved:
+            print(
+                f"reach {self.path.stem} stopped at step {trainer.global_step}: "
+                f"`vaimitate fit --resume {self.path}` goes on from step {self.saved}",
+                file=sys.stderr,
+                flush=True,
+            )
 
 
 @dataclass(frozen=True)
