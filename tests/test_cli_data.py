@@ -18,7 +18,7 @@ from vaimitate.config import CollectConfig, EnvConfig, EvalConfig, FitConfig
 from vaimitate.data import schema
 from vaimitate.data.collect import collect
 
-from .test_cli_errors import wait_for
+from .test_cli_errors import alive, children, wait_for
 from .test_data import arrays
 
 runner = CliRunner()
@@ -88,27 +88,6 @@ def test_data_commands_on_bad_folders(tmp_path: Path, dataset_copy: Path) -> Non
     ]
 
 
-def children(pid: int) -> list[int]:
-    """Processes whose parent is ``pid`` (Linux: /proc)."""
-    out = []
-    for stat in Path("/proc").glob("[0-9]*/stat"):
-        try:
-            fields = stat.read_text().rsplit(")", 1)[1].split()
-        except OSError:  # it ended while we looked
-            continue
-        if int(fields[1]) == pid:
-            out.append(int(stat.parent.name))
-    return out
-
-
-def alive(pid: int) -> bool:
-    """Whether process ``pid`` still runs (a zombie, waiting for its reaper, does not)."""
-    try:
-        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] != "Z"
-    except OSError:
-        return False
-
-
 @pytest.mark.slow
 def test_sigkill_mid_collect_then_resume_equals_uninterrupted(tmp_path: Path) -> None:
     cfg = CollectConfig(steps=200, shard_size=25, seed=11)  # 8 shards, as 400 in 50s did
@@ -171,7 +150,7 @@ def test_every_option_has_its_own_one_line_help() -> None:
     import typer
 
     commands = typer.main.get_command(app).commands
-    for name in ("collect", "fit", "evaluate"):
+    for name in ("collect", "fit", "evaluate", "evaluate-merge"):
         for param in commands[name].params:
             if param.name == "help":
                 continue

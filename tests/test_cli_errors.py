@@ -3,6 +3,7 @@ and nothing left behind that looks like a finished result."""
 
 from __future__ import annotations
 
+import os
 import signal
 import subprocess
 import sys
@@ -77,8 +78,38 @@ def wait_for(ready: Callable[[], bool], what: str, limit: float = 120.0) -> None
         time.sleep(0.05)
 
 
+def children(pid: int) -> list[int]:
+    """Processes whose parent is ``pid`` (Linux: /proc)."""
+    out = []
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:  # it ended while we looked
+            continue
+        if int(fields[1]) == pid:
+            out.append(int(stat.parent.name))
+    return out
+
+
+def alive(pid: int) -> bool:
+    """Whether process ``pid`` still runs (a zombie, waiting for its reaper, does not)."""
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] != "Z"
+    except OSError:
+        return False
+
+
+def descendants(pid: int) -> list[int]:
+    """Every process started by ``pid``, by its children in turn."""
+    out = children(pid)
+    for child in list(out):
+        out += descendants(child)
+    return out
+
+
 def interrupt(proc: subprocess.Popen) -> tuple[str, str]:
-    proc.send_signal(signal.SIGINT)
+    """Ctrl-C as a terminal sends it: SIGINT to the command's whole process group."""
+    os.killpg(proc.pid, signal.SIGINT)
     out, err = proc.communicate(timeout=120)
     assert proc.returncode == 130, (proc.returncode, out, err)
     assert "Traceback" not in err and "Traceback" not in out, err
@@ -91,6 +122,7 @@ def vaimitate(*args: str) -> subprocess.Popen:
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
+        start_new_session=True,  # its own process group, as a command typed in a terminal
     )
 
 
@@ -109,19 +141,23 @@ def test_ctrl_c_stops_collect_and_keeps_only_complete_shards(tmp_path: Path) -> 
 
 
 @pytest.mark.slow
+@pytest.mark.parametrize("workers", [1, 2])
 def test_ctrl_c_stops_evaluate_and_leaves_no_output(
-    tiny_checkpoints: dict[str, Path], tmp_path: Path
+    tiny_checkpoints: dict[str, Path], tmp_path: Path, workers: int
 ) -> None:
     out = tmp_path / "e"
     # a stop threshold no view is under: every trial takes its 150 actions
     ckpt = str(tiny_checkpoints["ours"])
     args = ["--agent", "ours", "--trials", "2", "--set", "stop_threshold=1e-6", "--out", str(out)]
-    proc = vaimitate("evaluate", "--checkpoint", ckpt, *args)
+    proc = vaimitate("evaluate", "--checkpoint", ckpt, "--workers", str(workers), *args)
     assert proc.stdout is not None
     first = proc.stdout.readline()  # stdout is a pipe: a line per agent and episode
-    assert first.startswith("trials 2/8  Ours-C-N  episode A"), first
+    assert first.startswith("trials "), first
+    started = descendants(proc.pid)  # the workers and their fork server
+    assert len(started) >= (3 if workers > 1 else 0), started
     _, err = interrupt(proc)
     assert err.strip().splitlines() == [
         "interrupted: nothing was written (a run's outputs are written whole)"
     ]
     assert not out.exists(), list(out.rglob("*"))
+    wait_for(lambda: not any(alive(p) for p in started), "every worker to stop")

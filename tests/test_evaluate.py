@@ -384,3 +384,41 @@ def test_start_jitter_is_small_and_seeded(world: World, episodes: list[Episode])
     a = jittered_start(world, ep, CFG, np.random.default_rng([0, 0, 1]))
     b = jittered_start(world, ep, CFG, np.random.default_rng([0, 0, 1]))
     assert a == b and math.hypot(a[0] - ep.start[0], a[1] - ep.start[1]) < 0.3
+
+
+def eval_files(args: list[str], out: Path) -> dict[str, bytes]:
+    res = runner.invoke(app, ["evaluate", *args, "--out", str(out)])
+    assert res.exit_code == 0, res.output
+    return {n: (out / n).read_bytes() for n in ("trials.json", "summary.json", "table.md")}
+
+
+@pytest.mark.slow
+def test_the_same_command_writes_the_same_bytes_and_an_agent_alone_its_trials(
+    tiny_checkpoints: dict[str, Path], tiny_dataset: Path, tmp_path: Path
+) -> None:
+    """random, ours and nav; the nav agent on a fresh copy of its data, so that the first run
+    builds its graph and metric map and the second reads them from the .cache folder."""
+    data = tmp_path / "data"
+    data.mkdir()
+    for f in [*tiny_dataset.glob("shard-*.h5"), tiny_dataset / "manifest.json"]:
+        (data / f.name).write_bytes(f.read_bytes())
+    common = ["--checkpoint", str(tiny_checkpoints["ours"]), "--trials", "2", "--videos", "0"]
+    common += ["--workers", "1"]  # the first run plays on the graph it has just built
+    common += ["--set", "max_steps=6", "--set", "min_path=1", "--set", f"nav.data={data}"]
+    agents = ["--agent", "random", "--agent", "ours", "--agent", "nav"]
+    first = eval_files([*common, *agents], tmp_path / "a")
+    assert list((data / ".cache").glob("nav-map-*.npz"))  # built by the first run
+    assert eval_files([*common, *agents], tmp_path / "b") == first
+    summary = json.loads(first["summary.json"])
+    assert "seconds" not in summary and summary["figures"][0] == "trajectories-Random.png"
+    assert json.loads((tmp_path / "a" / "timing.json").read_text())["seconds"] > 0
+    together = json.loads(first["trials.json"])
+    assert [t["method"] for t in together[::8]] == ["Random", "Ours-C-N", "Ours-C-N+nav(pixels)"]
+    # a trial's seeds are (seed, episode, trial) whatever else is evaluated beside it
+    for agent, method in (
+        ("nav", "Ours-C-N+nav(pixels)"),
+        ("random", "Random"),
+        ("ours", "Ours-C-N"),
+    ):
+        alone = json.loads(eval_files([*common, "--agent", agent], tmp_path / agent)["trials.json"])
+        assert alone == [t for t in together if t["method"] == method], agent

@@ -90,7 +90,8 @@ def test_evaluate_into_a_log(tiny_checkpoints: dict[str, Path], tmp_path: Path) 
     ckpt = str(tiny_checkpoints["ours"])
     args = ["evaluate", "--checkpoint", ckpt, "--agent", "random", "--agent", "ours"]
     out = run_logged(
-        [*args, "--trials", "2", "--set", "max_steps=3", "--videos", "0", "--out", str(tmp_path)]
+        [*args, "--trials", "2", "--set", "max_steps=3", "--videos", "0", "--workers", "1"]
+        + ["--out", str(tmp_path)]
     )
     got = [m for ln in out.splitlines() if (m := TRIAL_LINE.fullmatch(ln))]
     assert [(m[1], m[2], m[3], m[4], m[6], m[8]) for m in got] == [

@@ -193,6 +193,12 @@ def evaluate(
     overrides: EvalOverrides = None,
     videos: Annotated[int, typer.Option(help="Trials per method and episode to film.")] = 1,
     runs: Annotated[Path, typer.Option(help="Where to look for the latest run.")] = Path("runs"),
+    workers: Annotated[
+        int | None, typer.Option(help="Processes playing the trials (default: CPU cores).")
+    ] = None,
+    part: Annotated[
+        str | None, typer.Option(help="Only slice K/N of the trials, for evaluate-merge.")
+    ] = None,
 ) -> None:
     """Goal-finding trials from four spawn points: the paper's Table IV, JSON and pictures.
 
@@ -212,20 +218,54 @@ def evaluate(
         )
         if cfg.trials < 1:
             raise C.ConfigError(f"--trials must be at least 1, got {cfg.trials}")
+        n = workers if workers is not None else os.cpu_count() or 1
+        if n < 1:
+            raise C.ConfigError(f"--workers must be at least 1, got {n}")
+        from vaimitate.navigate.merge import PART, parse_part
+
+        sliced = parse_part(part) if part else None
         names = agent or []
         ckpts = list(checkpoint or [])
         if not ckpts:
             ckpts = [_latest_checkpoint(G, runs, names)]
-        agents, systems = G.build_agents(names, ckpts, cfg)
+        lineup = G.Lineup(names, ckpts, cfg)
+        agents, systems = lineup.build()  # here first: the nav agents' caches fill once
         out = out or Path("results") / f"eval-{datetime.now():%Y%m%d-%H%M%S}"
         progress = TrialBar() if on_terminal() else TrialLines()
         with progress.bar if isinstance(progress, TrialBar) else nullcontext():
-            summary = G.evaluate(agents, systems, cfg, out, progress=progress, videos=videos)
-        typer.echo((out / "table.md").read_text())
-        typer.echo(
-            f"written to {out}/ (table.md, trials.json, summary.json, "
-            f"{len(summary['figures'])} figures, videos)"
-        )
+            summary = G.evaluate(agents, systems, cfg, out, progress, videos, n, lineup, sliced)
+        if summary is None:
+            typer.echo(
+                f"part {part} written to {out}/ ({PART}, videos): merge all the parts with "
+                "`vaimitate evaluate-merge DIR...`"
+            )
+            return
+        _report(out, summary)
+
+
+@app.command("evaluate-merge")
+def evaluate_merge(
+    parts: Annotated[list[Path], typer.Argument(help="The parts' --out folders.")],
+    out: Annotated[
+        Path | None, typer.Option(help="Output folder (default: results/eval-TIME).")
+    ] = None,
+) -> None:
+    """Merge the folders of `evaluate --part K/N` runs into the files one run writes."""
+    with clean_errors("interrupted: nothing was written (a run's outputs are written whole)"):
+        from datetime import datetime
+
+        from vaimitate.navigate.merge import merge
+
+        out = out or Path("results") / f"eval-{datetime.now():%Y%m%d-%H%M%S}"
+        _report(out, merge(parts, out))
+
+
+def _report(out: Path, summary: dict[str, Any]) -> None:
+    typer.echo((out / "table.md").read_text())
+    typer.echo(
+        f"written to {out}/ (table.md, trials.json, summary.json, "
+        f"{len(summary['figures'])} figures, videos)"
+    )
 
 
 def _latest_checkpoint(G: Any, runs: Path, agents: list[str]) -> Path:

@@ -2,7 +2,10 @@
 
 All methods run on identical trials: trial k of episode e starts from the same jittered pose
 (seed (seed, e, k)) whatever the method, so differences between rows are differences between
-methods, not between spawn draws.
+methods, not between spawn draws, and a trial's record never depends on which other agents,
+trials or processes ran beside it. Each trial is a unit (runner.py) played in this process or
+by workers (parallel.py), by the whole run or by parts merged later (merge.py); the outputs
+are the same bytes every way (report.py).
 """
 
 from __future__ import annotations
@@ -10,16 +13,17 @@ from __future__ import annotations
 import json
 import math
 import time
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Protocol
 
 import numpy as np
 
-from vaimitate.config import ConfigError, EvalConfig, to_dict
+from vaimitate.config import ConfigError, EvalConfig
 from vaimitate.learn.checkpoint import FitError, load_system
 from vaimitate.learn.system import VARSystem
 from vaimitate.navigate.agents import Agent, LearnedAgent, RandomAgent, Stopper, method_name
-from vaimitate.navigate.diagnosis import diagnose, graph_truths
+from vaimitate.navigate.diagnosis import graph_truths
 from vaimitate.navigate.episodes import (
     Episode,
     EpisodeError,
@@ -27,22 +31,11 @@ from vaimitate.navigate.episodes import (
     file_checks,
     load_episodes,
 )
-from vaimitate.navigate.plots import (
-    action_similarity,
-    similarity_figure,
-    trajectory_maps,
-    trial_video,
-)
-from vaimitate.navigate.report import staged
-from vaimitate.navigate.trials import (
-    Trial,
-    failures,
-    jittered_start,
-    run_trial,
-    table,
-    trial_dict,
-)
-from vaimitate.sim.camera import to_model_view
+from vaimitate.navigate.merge import part_units, write_part
+from vaimitate.navigate.parallel import run_parallel
+from vaimitate.navigate.report import run_record, staged, write_report
+from vaimitate.navigate.runner import Plan, Result, Runner
+from vaimitate.navigate.trials import jittered_start
 from vaimitate.sim.planner import shortest_path
 from vaimitate.sim.robot import MOTIONS
 from vaimitate.sim.world import World, describe_env, world_from_description
@@ -156,6 +149,19 @@ def check_environment(systems: list[VARSystem], room: str) -> dict[str, Any]:
     return env
 
 
+@dataclass(frozen=True)
+class Lineup:
+    """The agents a run asks for, as the CLI names them: every worker process builds its own
+    from this (it pickles; agents do not)."""
+
+    agents: list[str]
+    checkpoints: list[Path]
+    cfg: EvalConfig
+
+    def build(self) -> tuple[list[Agent], list[VARSystem]]:
+        return build_agents(self.agents, self.checkpoints, self.cfg)
+
+
 def evaluate(
     agents: list[Agent],
     systems: list[VARSystem],
@@ -163,92 +169,55 @@ def evaluate(
     out: Path,
     progress: TrialProgress | None = None,
     videos: int = 1,
-) -> dict[str, Any]:
+    workers: int = 1,
+    lineup: Lineup | None = None,
+    part: tuple[int, int] | None = None,
+) -> dict[str, Any] | None:
     """Run every agent on every trial; write table.md (Table IV and the failure breakdown),
-    trials.json (each trial with its ``diagnosis``), summary.json, figures: all at the end, so
-    an interrupted run leaves nothing that looks complete (report.py)."""
+    trials.json (each trial with its ``diagnosis``), summary.json, figures and timing.json, all
+    at the end (report.py); returns the summary.
+
+    ``workers`` > 1 plays the trials in that many processes, each building the ``lineup`` (the
+    same bytes as one process). ``part`` (K, N) plays the K-th of N slices of the trials and
+    writes part.json instead, for ``merge.merge``; it returns None.
+    """
+    if workers > 1 and lineup is None:
+        raise ValueError("evaluate: workers > 1 needs the lineup each worker builds")
     room, raw = load_episodes(cfg.episodes)
     cfg = file_checks(cfg)  # e.g. near.yaml: 5-15 actions, goal may be in view
     env = with_motion(check_environment(systems, room), cfg.motion)
-    start_time = time.perf_counter()
-    with staged(out) as stage:
-        summary = _run(agents, systems, cfg, env, raw, stage, progress, videos)
-        summary["seconds"] = round(time.perf_counter() - start_time, 1)
-        (stage / "summary.json").write_text(json.dumps(summary, indent=1))
-    return summary
-
-
-def _run(
-    agents: list[Agent],
-    systems: list[VARSystem],
-    cfg: EvalConfig,
-    env: dict[str, Any],
-    raw: list[Episode],
-    out: Path,
-    progress: TrialProgress | None,
-    videos: int,
-) -> dict[str, Any]:
+    start = time.perf_counter()
     truths = graph_truths(agents)  # recorded poses of graph agents' memories: the report's only
     with world_from_description(env) as world:
         episodes = [check_episode(world, ep, cfg) for ep in raw]
         shortest = _shortest_paths(world, episodes, cfg)
+        plan = Plan(cfg, env, episodes, shortest, [a.name for a in agents], videos)
+        checkpoints, requested = (lineup.checkpoints, lineup.agents) if lineup else ([], [])
+        record = run_record(plan, agents, systems, truths, checkpoints, requested)
+        units = plan.units() if part is None else part_units(plan.units(), part)
         if progress:
-            progress.begin(
-                [(a.name, ep.name) for a in agents for ep in episodes for _ in range(cfg.trials)]
-            )
-        trials: list[Trial] = []
-        views: list[np.ndarray] = []
-        for agent, truth in zip(agents, truths, strict=True):
-            for e, ep in enumerate(episodes):
-                for k in range(cfg.trials):
-                    frames: list[np.ndarray] = []
-                    t = run_trial(
-                        world,
-                        agent,
-                        ep,
-                        e,
-                        k,
-                        cfg,
-                        frames,
-                        shortest=lambda s, e=e, k=k: shortest[(e, k)],
-                    )
-                    t.diagnosis = diagnose(t, ep.goal, cfg, getattr(agent, "trace", None), truth)
-                    trials.append(t)
-                    views.extend(frames[::5])
-                    if k < videos:
-                        goal = world.camera.render(*ep.goal)
-                        trial_video(frames, goal, out / f"video-{agent.name}-{ep.name}-{k}.gif")
-                    if progress:
-                        progress.done(trial_dict(t))
-        names = [ep.name for ep in episodes]
-        md, rows = table(trials, names)
-        fail_md, fail_rows = failures(trials)
-        md += "\n\nFailures by cause (`diagnosis.py`), out of each method's trials:\n\n"
-        md += fail_md
-        for row, agent, truth, causes in zip(rows, agents, truths, fail_rows, strict=True):
-            stopper = getattr(agent, "stopper", None)  # one row per agent, in order
-            row["stop_threshold"] = (
-                round(float(stopper.system.stop_threshold), 4) if stopper else None
-            )
-            row["closures"] = len(truth.pairs) if truth is not None else None
-            row["closure_precision"] = truth.precision if truth is not None else None
-            row["causes"] = {c: n for c, n in causes.items() if c not in ("method", "trials")}
-        figures = [p.name for p in trajectory_maps(env, episodes, trials, out)]
-    grey = to_model_view(np.stack(views)) if views else None
-    for s in systems:
-        if grey is not None and s.cfg.model != "inverse":
-            sim = action_similarity(s, grey)
-            name = f"similarity-{method_name(s)}.png"
-            similarity_figure(sim, f"{method_name(s)}: action similarity", out / name)
-            figures.append(name)
-    summary = {
-        "config": to_dict(cfg),
-        "episodes": [vars(ep) for ep in episodes],
-        "rows": rows,
-        "figures": figures,
-    }
-    (out / "table.md").write_text(md + "\n")
-    (out / "trials.json").write_text(json.dumps([trial_dict(t) for t in trials]))
+            progress.begin([(plan.methods[u.agent], episodes[u.episode].name) for u in units])
+
+        def on_result(result: Result) -> None:
+            if progress:
+                progress.done(result.trial)
+
+        with staged(out) as stage:
+            if workers > 1 and len(units) > 1 and lineup is not None:
+                results = run_parallel(plan, lineup.build, units, stage, workers, on_result)
+            else:
+                runner = Runner(plan, world, agents, systems, truths)
+                results = runner.run_all(units, stage, on_result)
+            timing = {
+                "seconds": round(time.perf_counter() - start, 1),
+                "workers": min(workers, len(units)),
+                "trials": len(units),
+            }
+            if part is not None:
+                write_part(stage, record, part, results, timing)
+                return None
+            summary = write_report(stage, record, results)
+            (stage / "timing.json").write_text(json.dumps(timing, indent=1))
     return summary
 
 
