@@ -36,6 +36,9 @@ def one_line_error(args: list[str], message: str, code: int = 2) -> None:
         (["collect", "--shards", "3:1"], "--shards 3:1: need 0 <= START < END"),
         (["collect", "--shards", "2:2"], "--shards 2:2: need 0 <= START < END"),
         (["collect", "--workers", "0", "--steps", "10"], "--workers must be at least 1"),
+        (["evaluate", "--workers", "0"], "--workers must be at least 1, got 0"),
+        (["evaluate", "--part", "0/2"], "--part 0/2: need 1 <= K <= N"),
+        (["evaluate", "--part", "half"], "--part must be K/N (e.g. 1/4), got 'half'"),
         (["fit", "--stage", "bogus"], "unknown stage 'bogus' (valid: all, main, reach)"),
         (["evaluate", "--config", "missing.yaml"], "config file missing.yaml not found"),
         (["evaluate", "--config", "nosuch"], "config 'nosuch' not found: no such file, nor a"),
@@ -161,3 +164,22 @@ def test_ctrl_c_stops_evaluate_and_leaves_no_output(
     ]
     assert not out.exists(), list(out.rglob("*"))
     wait_for(lambda: not any(alive(p) for p in started), "every worker to stop")
+
+
+@pytest.mark.slow
+def test_evaluate_workers_stop_when_their_parent_is_killed(
+    tiny_checkpoints: dict[str, Path], tmp_path: Path
+) -> None:
+    # trials of 400 actions: a worker that only stopped at its trial's end would take seconds
+    ckpt = str(tiny_checkpoints["ours"])
+    args = ["--agent", "ours", "--trials", "1", "--set", "stop_threshold=1e-6", "--workers", "2"]
+    args += ["--set", "max_steps=400", "--out", str(tmp_path / "e")]
+    proc = vaimitate("evaluate", "--checkpoint", ckpt, *args)
+    assert proc.stdout is not None
+    assert proc.stdout.readline().startswith("trials ")  # the workers are playing
+    started = descendants(proc.pid)
+    assert len(started) >= 3, started
+    os.kill(proc.pid, signal.SIGKILL)  # no Ctrl-C to handle: the workers must notice alone
+    proc.communicate(timeout=60)
+    wait_for(lambda: not any(alive(p) for p in started), "the orphaned workers to stop", 15)
+    assert not (tmp_path / "e" / "trials.json").exists()

@@ -10,7 +10,7 @@ import pytest
 from typer.testing import CliRunner
 
 from vaimitate.cli import app
-from vaimitate.navigate.merge import parse_part, part_units
+from vaimitate.navigate.merge import MergeError, check_parts, parse_part, part_units
 from vaimitate.navigate.runner import Unit
 
 runner = CliRunner()
@@ -42,6 +42,24 @@ def test_a_part_is_every_nth_trial() -> None:
     for bad in ("0/3", "4/3", "2", "a/b"):
         with pytest.raises(ValueError, match="--part"):
             parse_part(bad)
+
+
+def test_parts_of_other_runs_are_refused_saying_what_differs() -> None:
+    run = {"checkpoints": ["aa"], "agents": ["nav"], "config": {"seed": 0, "trials": 2}}
+    run |= {"episodes": [{"name": "A"}], "env": {}, "videos": 1}
+    for change, what in (
+        ({"checkpoints": ["bb"]}, "checkpoints"),
+        ({"config": {"seed": 0, "trials": 3}}, "config (trials)"),
+        ({"episodes": [{"name": "B"}]}, "episodes"),
+        ({"agents": ["ours"]}, "agents"),
+    ):
+        docs = [{"part": [1, 2], "run": run}, {"part": [2, 2], "run": {**run, **change}}]
+        with pytest.raises(MergeError, match=re.escape(f"(they differ in {what})")):
+            check_parts([Path("p1"), Path("p2")], docs)
+    with pytest.raises(MergeError, match="p2 is part 2/3, p1 part 1/2"):
+        check_parts(
+            [Path("p1"), Path("p2")], [{"part": [1, 2], "run": run}, {"part": [2, 3], "run": run}]
+        )
 
 
 @pytest.mark.slow

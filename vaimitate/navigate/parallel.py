@@ -37,22 +37,36 @@ _VIDEOS: Path | None = None
 _FAILED: BaseException | None = None
 
 
-def _watch_parent() -> None:
-    """Exit when the process that started us is gone (its fork server exits with it)."""
-    parent = os.getppid()
+def _alive(pid: int) -> bool:
+    """Whether process ``pid`` still runs (a zombie does not)."""
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # someone else's: the pid was reused
+        return False
+    try:  # Linux: a killed parent stays a zombie until its own parent reaps it
+        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] != "Z"
+    except (OSError, IndexError):
+        return True
+
+
+def _watch_parent(parent: int) -> None:
+    """Exit when the evaluating process is gone (SIGKILL). Its fork server is no sign: it
+    lives as long as any worker does."""
 
     def watch() -> None:
-        while os.getppid() == parent:
+        while _alive(parent):
             time.sleep(0.5)
         os._exit(1)
 
     threading.Thread(target=watch, daemon=True).start()
 
 
-def _init(plan: Plan, build: Build, videos_to: str) -> None:
+def _init(plan: Plan, build: Build, videos_to: str, parent: int) -> None:
     global _RUNNER, _VIDEOS, _FAILED
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles Ctrl-C and stops us
-    _watch_parent()
+    _watch_parent(parent)
     try:
         import torch
 
@@ -108,7 +122,8 @@ def run_parallel(
     """Play ``units`` in ``workers`` processes; ``on_result`` as each finishes (in any order)."""
     workers = max(1, min(workers, len(units)))
     ctx = _context()
-    pool = ctx.Pool(workers, initializer=_init, initargs=(plan, build, str(videos_to)))
+    args = (plan, build, str(videos_to), os.getpid())
+    pool = ctx.Pool(workers, initializer=_init, initargs=args)
     try:
         results = []
         it = pool.imap_unordered(_play, units, chunksize=1)
