@@ -60,20 +60,33 @@ def test_window_odometry_is_segment_odometry_per_window() -> None:
 
 
 def test_odometry_stop_pairs_label_one_window_by_its_actions() -> None:
-    # one window: forward 6 times (0.6 m), then turn back: frames 1-4 are under 0.5 m from frame 0
+    # one window: forward 6 times (0.6 m), then turn back: frames 1-5 are within 0.5 m of
+    # frame 0, the bound included as the success region includes it (learn/threshold.within)
     action = torch.tensor([[F] * 6 + [L] * 4])
     odo = window_odometry(action, 0.1, 15.0)  # (1, 11, 3)
     phi = torch.randn(1, 11, 8)
     near, far = odometry_pairs(phi, odo, near_m=0.5, near_deg=45.0)
     assert near.numel() + far.numel() == 11 * 10 // 2  # every pair once, none with itself
-    m, deg = relative(odo[0].double().numpy(), np.array([[0, 4], [0, 5], [6, 8], [6, 9]]))
-    assert m[0] < 0.5 <= m[1] and deg[2] == pytest.approx(30) and deg[3] == pytest.approx(45)
+    m, deg = relative(odo[0].double().numpy(), np.array([[0, 5], [0, 6], [6, 9], [6, 10]]))
+    assert m[0] == pytest.approx(0.5) and m[1] == pytest.approx(0.6)
+    assert deg[2] == pytest.approx(45) and deg[3] == pytest.approx(60)
     d = torch.cdist(
         torch.nn.functional.normalize(phi[0], dim=-1)[None],
         torch.nn.functional.normalize(phi[0], dim=-1)[None],
     )[0]
-    assert torch.isclose(near, d[0, 4]).any() and torch.isclose(far, d[0, 5]).any()
-    assert torch.isclose(near, d[6, 8]).any() and torch.isclose(far, d[6, 9]).any()
+    assert torch.isclose(near, d[0, 5]).any() and torch.isclose(far, d[0, 6]).any()
+    assert torch.isclose(near, d[6, 9]).any() and torch.isclose(far, d[6, 10]).any()
+
+
+def test_pose_and_odometry_labels_agree_on_the_bounds_whatever_the_rounding() -> None:
+    """Pairs exactly 0.5 m or 45 degrees apart: float32 poses and float64 odometry round them to
+    either side of the bound; both labellings must call them near (7 % of a window's pairs
+    disagreed before, scripts/probes/stop_labels.py)."""
+    from vaimitate.learn.threshold import within
+
+    m = torch.tensor([0.5, 0.5 + 2e-7, 0.5 - 2e-7, 0.6], dtype=torch.float64)
+    deg = torch.tensor([45.0, 45.0 + 2e-5, 0.0, 0.0], dtype=torch.float64)
+    assert within(m, deg, 0.5, 45.0).tolist() == [True, True, True, False]
 
 
 def test_across_stop_pairs_skip_one_windows_pairs_and_identical_views() -> None:

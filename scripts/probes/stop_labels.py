@@ -26,7 +26,7 @@ import torch.nn.functional as F
 from common import load, parser  # scripts/probes/common.py
 
 from vaimitate.learn.odometry import env_steps, window_odometry
-from vaimitate.learn.threshold import STOP_RULES, _apart, labelled_pairs
+from vaimitate.learn.threshold import STOP_RULES, _apart, labelled_pairs, within
 
 
 def main() -> None:
@@ -77,7 +77,7 @@ def main() -> None:
 def _near(where: torch.Tensor, near_m: float, near_deg: float) -> torch.Tensor:
     """(B, T+1, 3) poses -> (B, T+1, T+1) bool: each pair within near_m and near_deg."""
     m, deg = _apart(where[:, :, None], where[:, None])
-    return (m < near_m) & (deg < near_deg)
+    return within(m, deg, near_m, near_deg)
 
 
 if __name__ == "__main__":

@@ -91,6 +91,19 @@ def step_pairs(
     return dist[:, near].flatten(), dist[:, far].flatten()
 
 
+ROUNDING = 1e-4
+"""metres or degrees: the robot's moves are multiples of 0.1 m and 15 degrees, so pairs lie
+exactly on the 0.5 m and 45 degree bounds, and float rounding put 7 % of a window's pairs on
+one side by the recorded poses and on the other by the integrated actions
+(scripts/probes/stop_labels.py)"""
+
+
+def within(apart_m: Tensor, apart_deg: Tensor, near_m: float, near_deg: float) -> Tensor:
+    """Near: within ``near_m`` and ``near_deg``, bounds included as the evaluator's success
+    region includes them (``ROUNDING``)."""
+    return (apart_m <= near_m + ROUNDING) & (apart_deg <= near_deg + ROUNDING)
+
+
 def _apart(a: Tensor, b: Tensor) -> tuple[Tensor, Tensor]:
     """a, b: (..., 3) x, y, yaw -> (...) metres apart and (...) headings apart in degrees,
     wrapped to [0, 180]."""
@@ -114,7 +127,7 @@ def _batch_pairs(
         keep = window[i] != window[j]
         i, j = i[keep], j[keep]
     apart_m, apart_deg = _apart(pose[i], pose[j])
-    return _pair_distances(phi)[i, j], (apart_m < near_m) & (apart_deg < near_deg)
+    return _pair_distances(phi)[i, j], within(apart_m, apart_deg, near_m, near_deg)
 
 
 def _few(far: Tensor) -> Tensor:
@@ -163,7 +176,7 @@ def odometry_pairs(
     apart_m, apart_deg = _apart(odo[:, :, None], odo[:, None])  # (B, T+1, T+1) each
     steps = torch.arange(phi.shape[1], device=phi.device)
     later = (steps[None, :] - steps[:, None]) >= 1  # (T+1, T+1): each pair once, never i = i
-    is_near = (apart_m < near_m) & (apart_deg < near_deg)
+    is_near = within(apart_m, apart_deg, near_m, near_deg)
     return dist[is_near & later], dist[~is_near & later]
 
 
