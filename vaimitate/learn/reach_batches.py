@@ -63,19 +63,21 @@ def draw_frame_pairs(
 
 
 def draw_feature_pairs(
-    u: Tensor, action: np.ndarray, pool: Frames, cfg: ReachConfig, rng: np.random.Generator
+    u: np.ndarray, action: np.ndarray, pool: Frames, cfg: ReachConfig, rng: np.random.Generator
 ) -> FeaturePairs:
-    """u: (F, D) unit features, action: (F,) the recorded actions -> one batch of
-    reach.batch_size reach pairs and as many controller pairs (fewer: no-op-only pairs drop)."""
+    """u: (F, D) float32 unit features, action: (F,) the recorded actions -> one batch of
+    reach.batch_size reach pairs and as many controller pairs (fewer: no-op-only pairs drop).
+    The rows are gathered in numpy: torch's index kernel is ~20x slower on a busy CPU."""
     pairs, bins, weight = reach_pairs(pool, cfg.batch_size, cfg, rng)
     cpairs, label = controller_pairs(pool, action, cfg.batch_size, cfg, rng)
+    rows = [torch.from_numpy(u[p]) for p in (pairs[:, 0], pairs[:, 1], cpairs[:, 0], cpairs[:, 1])]
     return FeaturePairs(
-        u[pairs[:, 0]],
-        u[pairs[:, 1]],
+        rows[0],
+        rows[1],
         torch.from_numpy(bins),
         torch.from_numpy(weight),
-        u[cpairs[:, 0]],
-        u[cpairs[:, 1]],
+        rows[2],
+        rows[3],
         torch.from_numpy(label),
     )
 

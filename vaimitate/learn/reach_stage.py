@@ -110,7 +110,7 @@ def train_heads(
     module = HeadsFit(cfg, u.shape[1], data_fingerprint, encoder_loss)
     if encoder is not None:
         module.heads.encoder.load_state_dict(encoder.state_dict())
-    draw = partial(draw_feature_pairs, u, action, Frames(spans, len(u)), cfg.reach)
+    draw = partial(draw_feature_pairs, u.numpy(), action, Frames(spans, len(u)), cfg.reach)
     data = PairData(draw, cfg.reach.steps, cfg.seed, HEADS_TAG)
     trainer = trainers.fit(module, data, "heads", cfg.reach.steps, resume)
     return module.cpu().eval(), trainer.is_global_zero
