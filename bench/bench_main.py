@@ -2,7 +2,7 @@
 nav agent's goal-finding trials on the canonical episodes.
 
     python bench/bench_main.py                       # 70,000 steps, as the README's figure
-    python bench/bench_main.py --steps 3000 --epochs 1 --encoder-steps 200 --trials 1  # a smoke run
+    python bench/bench_main.py --steps 600 --config tiny --trials 1 --set max_steps=5  # smoke
 
 Each step is the real CLI in a subprocess (``python -m vaimitate``), into a fresh folder under
 ``--work``; the script prints each step's wall time, the total, and the ratio of the total to
@@ -42,6 +42,8 @@ def main(argv: list[str] | None = None) -> dict:
     ap.add_argument("--epochs", type=int, default=None, help="fit epochs (default: fit's)")
     ap.add_argument("--encoder-steps", type=int, default=None, help="reach.encoder_steps")
     ap.add_argument("--trials", type=int, default=5, help="trials per canonical episode")
+    ap.add_argument("--config", default=None, help="fit config (a name in configs/fit/)")
+    ap.add_argument("--set", action="append", default=[], help="an evaluate key=value")
     ap.add_argument("--work", type=Path, default=Path("bench-main"), help="a folder it replaces")
     args = ap.parse_args(argv)
     shutil.rmtree(args.work, ignore_errors=True)
@@ -49,10 +51,12 @@ def main(argv: list[str] | None = None) -> dict:
     data, runs = args.work / "data", args.work / "runs"
     fit = ["fit", "--data", str(data), "--runs", str(runs), "--name", "main"]
     fit += ["--max-epochs", str(args.epochs)] if args.epochs else []
+    fit += ["--config", args.config] if args.config else []
     fit += ["--set", f"reach.encoder_steps={args.encoder_steps}"] if args.encoder_steps else []
     ckpt = runs / "main" / "checkpoints" / "last.ckpt"
     evaluate = ["evaluate", "--agent", "nav", "--checkpoint", str(ckpt), "--episodes", "default"]
     evaluate += ["--trials", str(args.trials), "--videos", "0", "--out", str(args.work / "eval")]
+    evaluate += [a for kv in args.set for a in ("--set", kv)]
     times = {
         "collect": run(
             "collect",
@@ -70,7 +74,7 @@ def main(argv: list[str] | None = None) -> dict:
         "total_s": round(total, 1),
         "share": {k: round(v / total, 3) for k, v in times.items()},
         "ratio_to_goal": round(total / GOAL_S, 3),
-        "success": [(r["method"], r.get("success")) for r in summary.get("rows", [])],
+        "successes": {r["method"]: f"{r['successes']}/{r['trials']}" for r in summary["rows"]},
     }
     print(f"{'total':<10} {total:8.1f} s  ({total / 60:.1f} min; ratio to the 25-min goal "
           f"{res['ratio_to_goal']})")  # fmt: skip

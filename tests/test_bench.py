@@ -42,6 +42,8 @@ def test_every_bench_script_has_a_smoke_test() -> None:
         "bench_planner",
         "bench_drive",
         "bench_motion",
+        "bench_main",
+        "bench_evaluate",
     }
     assert {p.stem for p in BENCH.glob("*.py")} == tested
 
@@ -147,3 +149,26 @@ def test_compile_failure_is_one_line(tiny_dataset: Path, tmp_path: Path) -> None
     assert len(lines) == 1, proc.stderr
     assert lines[0].startswith("error: compile=true failed (InductorError: InvalidCxxCompiler")
     assert not list(tmp_path.glob("*/config.yaml"))
+
+
+@pytest.mark.slow
+def test_bench_main_runs_the_job_and_prints_its_times(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    args = ["--steps", "600", "--config", "tiny", "--trials", "1", "--work", str(tmp_path / "m")]
+    res = script("bench_main").main([*args, "--set", "max_steps=3", "--set", "min_path=1"])
+    out = capsys.readouterr().out
+    assert set(res["seconds"]) == {"collect", "fit", "evaluate"} and all(
+        v > 0 for v in res["seconds"].values()
+    )
+    assert res["total_s"] == pytest.approx(sum(res["seconds"].values()), abs=0.2)
+    assert "ratio to the 25-min goal" in out and res["successes"]
+
+
+@pytest.mark.slow
+def test_bench_evaluate_runs(
+    tiny_checkpoints: dict[str, Path], capsys: pytest.CaptureFixture[str]
+) -> None:
+    args = [str(tiny_checkpoints["ours"]), "--episodes", "default", "--trials", "1"]
+    res = script("bench_evaluate").main([*args, "--set", "max_steps=2", "--set", "min_path=1"])
+    assert res and "ratio" in capsys.readouterr().out

@@ -281,7 +281,8 @@ def file_system_sharing() -> Iterator[None]:
 @pytest.mark.slow
 @pytest.mark.usefixtures("file_system_sharing")
 def test_threshold_gathers_every_rank_under_ddp(tmp_path: Path) -> None:
-    cfg = FitConfig(model="ours", loss="ntuple", dim=8)
+    # pose labels: the expected cut below labels the windows' pairs by their poses
+    cfg = FitConfig(model="ours", loss="ntuple", dim=8, stop_pairs="pose")
     system = VARSystem(cfg)
     run = trainer(
         tmp_path,
