@@ -40,10 +40,11 @@ class ReachConfig:
     (a CNN of the same shape trained on the 42×42 grey frames for the gap bins first, SPTM's
     retrieval network; the nav stack then uses its embeddings everywhere; models/reach.py) or
     rgb (the same on the recorded 84×84 RGB frames, one more conv in front; the nav agent then
-    sees RGB views). The default: on dev, 31/50 trials against 15/50 on Ours-C-N's φ (README,
-    the nav results)"""
+    sees RGB views) or trunk (pixels, its first two convs started from the checkpoint's state
+    network's trunk instead of at random). The default: on dev, 31/50 trials against 15/50 on
+    Ours-C-N's φ (README, the nav results)"""
     encoder_steps: int = 6000
-    """encoder=pixels or rgb: optimiser steps of the encoder's training"""
+    """encoder=pixels, rgb or trunk: optimiser steps of the encoder's training"""
     encoder_batch: int = 256
     """encoder=pixels: pairs per batch"""
     encoder_lr: float = 3e-4

@@ -33,7 +33,7 @@ from vaimitate.models.reach import PairHeads, gap_bins
 
 FAR = -1
 """gap label of a pair that is far (another segment, or far apart in one)"""
-ENCODERS = ("features", "pixels", "rgb")
+ENCODERS = ("features", "pixels", "rgb", "trunk")
 """reach.encoder: what the heads read (learn/reach_stage.py)"""
 DIST_BINS_M = (0.0, 0.25, 0.5, 1.0, 2.0, float("inf"))
 """calibration: true distance bins of the held-out pairs"""

@@ -41,7 +41,7 @@ from vaimitate.learn.reach_batches import (
 )
 from vaimitate.learn.reach_fit import EncoderFit, HeadsFit
 from vaimitate.learn.reach_trainer import ReachTrainers, reach_part
-from vaimitate.models.reach import PIXEL_ENCODERS, PairHeads, PixelEncoder
+from vaimitate.models.reach import PIXEL_ENCODERS, PairHeads, PixelEncoder, start_from_trunk
 
 RGB_SHAPE = (84, 84, 3)
 """the frames ``reach.encoder=rgb`` reads: the default camera's (config.CameraConfig)"""
@@ -81,10 +81,17 @@ def train_encoder(
     trainers: ReachTrainers,
     resume: Path | None = None,
     data_fingerprint: str = "",
+    trunk: torch.nn.Module | None = None,
 ) -> EncoderFit:
     """frames: (F, 42, 42) uint8 (or, ``reach.encoder=rgb``, (F, 84, 84, 3)); spans: the
-    training segments -> the trained part (``.encoder``, ``.loss_report()``), on the CPU."""
+    training segments; trunk: the state network whose first convs start the encoder
+    (``reach.encoder=trunk``) -> the trained part (``.encoder``, ``.loss_report()``), on the CPU."""
     module = EncoderFit(cfg, dim, data_fingerprint)
+    if trunk is not None:
+        try:
+            start_from_trunk(module.encoder, trunk)
+        except ValueError as e:
+            raise ConfigError(f"reach.encoder=trunk: {e}") from None
     steps = cfg.reach.encoder_steps
     if steps:
         draw = partial(draw_frame_pairs, frames, Frames(spans, len(frames)), cfg.reach)
@@ -190,7 +197,8 @@ def fit_reach(
         ]
     elif rc.encoder in PIXEL_ENCODERS:
         at = resume if part == "encoder" else None
-        fitted = train_encoder(frames, spans[train], cfg, dim, trainers, at, fp)
+        trunk = system.state_model if rc.encoder == "trunk" else None
+        fitted = train_encoder(frames, spans[train], cfg, dim, trainers, at, fp, trunk)
         encoder, loss = fitted.encoder, fitted.loss_report() if rc.encoder_steps else None
     u = torch.from_numpy(
         embed(encoder, frames) if encoder is not None else unit_features(system, frames)

@@ -22,10 +22,11 @@ from __future__ import annotations
 import torch
 from torch import Tensor, nn
 
-from vaimitate.models.state_net import N_ACTIONS
+from vaimitate.models.state_net import N_ACTIONS, PIXEL_MEAN, PIXEL_STD
 
-PIXEL_ENCODERS = ("pixels", "rgb")
-"""reach.encoder values whose heads read a ``PixelEncoder`` of their own (not φ)"""
+PIXEL_ENCODERS = ("pixels", "rgb", "trunk")
+"""reach.encoder values whose heads read a ``PixelEncoder`` of their own (not φ); trunk is
+pixels with its first two convs started from the state network's (``start_from_trunk``)"""
 
 N_BINS = 4
 """gap bins: near, reachable, a few more steps, far"""
@@ -111,12 +112,32 @@ class PixelEncoder(nn.Module):
         return self.net(x.float() / 127.5 - 1.0)
 
 
+@torch.no_grad()
+def start_from_trunk(encoder: PixelEncoder, state_model: nn.Module) -> None:
+    """Copy the state network's trunk (its first two convs: 1 -> 32 -> 32 channels, 42 -> 21 ->
+    11) into a grey ``encoder``'s first two, conv1 rescaled from the state network's input
+    ((p/255 - PIXEL_MEAN) / PIXEL_STD) to the encoder's (p/127.5 - 1): the same maps (with
+    PIXEL_MEAN = 0.5 at the border too: both pad with mid-grey). A ValueError if the model has
+    no such convs."""
+    theirs = [m for m in state_model.modules() if isinstance(m, nn.Conv2d)][:2]
+    ours = [m for m in encoder.net if isinstance(m, nn.Conv2d)][:2]
+    if encoder.rgb or [m.weight.shape for m in theirs] != [m.weight.shape for m in ours]:
+        raise ValueError("the state network has no trunk of the pixel encoder's shape")
+    # x_state = x_ours / (2 std) + (0.5 - mean) / std, so W x_state + b = W' x_ours + b'
+    w = theirs[0].weight  # (32, 1, 3, 3)
+    ours[0].weight.copy_(w / (2 * PIXEL_STD))
+    ours[0].bias.copy_(theirs[0].bias + w.sum((1, 2, 3)) * (0.5 - PIXEL_MEAN) / PIXEL_STD)
+    ours[1].weight.copy_(theirs[1].weight)
+    ours[1].bias.copy_(theirs[1].bias)
+
+
 class PairHeads(nn.Module):
     """Both heads (and their pixel encoder, if any), one module saved under the checkpoint's
     ``reach`` key."""
 
     def __init__(self, dim: int, hidden: int = 256, encoder: str = "features") -> None:
-        """encoder: features (no encoder: the heads read φ), pixels or rgb (PixelEncoder)."""
+        """encoder: features (no encoder: the heads read φ), pixels, rgb or trunk
+        (PixelEncoder)."""
         super().__init__()
         self.reach = ReachHead(dim, hidden)
         self.controller = LocalController(dim, hidden)
