@@ -55,12 +55,12 @@ def test_the_pixel_encoder_learns_the_gap_bins(
         return train_encoder(frames, segment_spans(cat), cfg, 32, trainers)
 
     fitted = trained(120, "long")
-    assert fitted.encoder.rgb == (kind == "rgb")
+    assert fitted.trained_encoder().rgb == (kind == "rgb")
     first, last = fitted.loss_report()  # the means of the first and the last 12 steps
     assert last < 0.8 * first, (first, last)
-    e = embed(fitted.encoder, frames)
+    e = embed(fitted.trained_encoder(), frames)
     assert e.shape == (len(frames), 32) and np.allclose(np.linalg.norm(e, axis=1), 1, atol=1e-5)
-    one, two = trained(8, "one").encoder, trained(8, "two").encoder
+    one, two = trained(8, "one").trained_encoder(), trained(8, "two").trained_encoder()
     assert np.array_equal(embed(one, frames), embed(two, frames))  # same seed, same encoder
     assert not np.array_equal(embed(one, frames), e)  # and training moved it
 

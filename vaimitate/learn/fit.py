@@ -104,10 +104,15 @@ def fit(
     if stage == "reach":
         if resume is None:
             raise FitError("--stage reach needs --resume CKPT: the checkpoint to add heads to")
-        # the checkpoint's own fit (its split and seed) with this call's reach settings
-        done = dataclasses.replace(cfg_from_checkpoint(resume), reach=cfg.reach)
+        # the checkpoint's own fit (its split and seed) with this call's reach settings, and
+        # this call's way to run them (precision, compile)
+        how = {"reach": cfg.reach, "precision": cfg.precision, "compile": cfg.compile}
+        done = dataclasses.replace(cfg_from_checkpoint(resume), **how)
+        if cfg.compile:
+            _check_compiler(accelerator)
         run = Path(resume).resolve().parent.parent
-        reach_stage(Path(resume), Path(data), done, reach_trainers(run))
+        with _compile_errors() if cfg.compile else nullcontext():
+            reach_stage(Path(resume), Path(data), done, reach_trainers(run))
         return run
     check_variants(cfg)
     if cfg.compile:
@@ -191,7 +196,8 @@ def fit(
     if stage == "all" and cfg.reach.enabled and not fast_dev_run:
         trainer.strategy.barrier("summary")  # every rank trains the reach stage's parts
         last = run / "checkpoints" / "last.ckpt"
-        reach_stage(last, Path(data), cfg, reach_trainers(run))
+        with _compile_errors() if cfg.compile else nullcontext():
+            reach_stage(last, Path(data), cfg, reach_trainers(run))
     return run
 
 

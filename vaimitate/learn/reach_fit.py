@@ -33,33 +33,38 @@ def _fit_config(cfg: FitConfig | dict[str, Any]) -> FitConfig:
 
 
 class EncoderFit(L.LightningModule):
-    """The pixel encoder's training: unit embeddings of both views of a pair, gap-bin logits."""
+    """The pixel encoder's training: unit embeddings of both views of a pair, gap-bin logits.
+
+    Its conv weights are channels_last while it trains (about 1.4x faster a step on a 2-core
+    CPU, docs/reach-profile.md; the same function) and ``cfg.compile`` compiles the pair loss,
+    as it compiles the main fit's."""
 
     def __init__(self, cfg: FitConfig | dict[str, Any], dim: int, data_fingerprint: str = ""):
         """cfg: the fit's config (or its ``to_dict``); dim: D, the embeddings' size."""
         super().__init__()
         cfg = _fit_config(cfg)
-        self.save_hyperparameters(
-            {
-                "cfg": to_dict(cfg),
-                "dim": dim,
-                "part": "encoder",
-                "data_fingerprint": data_fingerprint,
-            }
-        )
+        hparams = {"cfg": to_dict(cfg), "dim": dim, "part": "encoder"}
+        self.save_hyperparameters({**hparams, "data_fingerprint": data_fingerprint})
         self.cfg = cfg.reach
         with torch.random.fork_rng(devices=[]):
             torch.manual_seed(cfg.seed)
             self.encoder = PixelEncoder(dim, rgb=cfg.reach.encoder == "rgb")
             self.head = ReachHead(dim, cfg.reach.hidden)
+        self.encoder.to(memory_format=torch.channels_last)
+        if cfg.compile:  # an instance attribute: the state_dict and checkpoints are unchanged
+            self.pair_loss = torch.compile(self.pair_loss)  # type: ignore[method-assign]
         # the loss summed over the first and the last tenth of the steps (the report's figures)
         self.register_buffer("loss_sums", torch.zeros(2))
         self.tenth = max(1, cfg.reach.encoder_steps // 10)
 
+    def pair_loss(self, frames: Tensor, bins: Tensor, weight: Tensor) -> Tensor:
+        """frames: (2B, 42, 42) (or (2B, 84, 84, 3)) uint8, views 2b and 2b+1 a pair; bins: (B,)
+        int64; weight: (B,) -> () the weighted gap-bin loss of their unit embeddings."""
+        e = F.normalize(self.encoder(frames), dim=-1).view(len(bins), 2, -1)  # (B, 2, D)
+        return gap_bin_loss(self.head(e[:, 0], e[:, 1]), bins, weight)
+
     def training_step(self, batch: FramePairs, batch_idx: int) -> Tensor:
-        n = len(batch.bins)
-        e = F.normalize(self.encoder(batch.frames), dim=-1).view(n, 2, -1)  # (B, 2, D)
-        loss = gap_bin_loss(self.head(e[:, 0], e[:, 1]), batch.bins, batch.weight)
+        loss = self.pair_loss(batch.frames, batch.bins, batch.weight)
         step = self.global_step  # the optimiser steps before this one
         if step < self.tenth:
             self.loss_sums[0] += loss.detach()
@@ -70,6 +75,10 @@ class EncoderFit(L.LightningModule):
 
     def configure_optimizers(self) -> torch.optim.Optimizer:
         return torch.optim.Adam(self.parameters(), lr=self.cfg.encoder_lr)
+
+    def trained_encoder(self) -> PixelEncoder:
+        """The encoder, on the CPU, in eval mode and the default memory format again."""
+        return self.encoder.cpu().eval().to(memory_format=torch.contiguous_format)
 
     def loss_report(self) -> list[float]:
         """[mean loss of the first tenth of the steps, of the last tenth]."""

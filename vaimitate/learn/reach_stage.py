@@ -199,7 +199,7 @@ def fit_reach(
         at = resume if part == "encoder" else None
         trunk = system.state_model if rc.encoder == "trunk" else None
         fitted = train_encoder(frames, spans[train], cfg, dim, trainers, at, fp, trunk)
-        encoder, loss = fitted.encoder, fitted.loss_report() if rc.encoder_steps else None
+        encoder, loss = fitted.trained_encoder(), fitted.loss_report() if rc.encoder_steps else None
     u = torch.from_numpy(
         embed(encoder, frames) if encoder is not None else unit_features(system, frames)
     )
