@@ -8,10 +8,9 @@ nothing but the actions: path integration, the agent's own knowledge of how it m
 recorded pose is read (tests/test_odometry.py checks the integration against them, as the
 positive control: in the kinematic room they agree to 1e-6 m).
 
-The reach stage's ``reach.labels=odometry`` labels its pairs with it (learn/reach.py): a pair
-of one segment is "the same place" when the robot was within ``reach.near_m`` and
-``reach.near_deg`` at both frames, however many actions apart, and far when it was not and
-they are more than ``reach.max_gap`` actions apart.
+The stop threshold's ``stop_pairs=odometry`` labels validation pairs with it
+(learn/threshold.py) and the nav stack's metric map starts from it; the reach stage's labels were
+once built on it too (``reach.labels=odometry``, retired: the gap labels won).
 """
 
 from __future__ import annotations
